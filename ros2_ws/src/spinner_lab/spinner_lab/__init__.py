@@ -1,0 +1,7 @@
+"""spinner_lab: the lab's bring-up (run, record, replay, analyse) and the shared helpers.
+
+The `spinner-lab` command lives here; every package contributes its own verbs
+through the ``spinner_lab.verbs`` entry-point group (see :mod:`spinner_lab.cli`).
+"""
+
+__version__ = "0.1.0"

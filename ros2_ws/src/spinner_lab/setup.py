@@ -9,12 +9,13 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        ("bin", ["scripts/spinner-lab"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="Spinner lab software team",
     maintainer_email="lab-software@spinner-lab.org",
-    description="Bring-up of the capillary-spinner lab: spinner-lab command, runs, recording, replay, analysis.",
+    description="Bring-up of the capillary-spinner lab: spinner-lab command, runs, recording, replay.",
     license="MIT",
     entry_points={
         "console_scripts": [

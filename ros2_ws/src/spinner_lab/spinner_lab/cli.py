@@ -35,12 +35,32 @@ class CliError(Exception):
     """A user-facing error: printed as one clear line, exit code 2, no traceback."""
 
 
+def _broken_verb(name: str, exc: BaseException) -> type[Verb]:
+    """A stand-in for a verb whose module failed to import: says why when used."""
+
+    class BrokenVerb(Verb):
+        help = f"(unavailable: {exc.__class__.__name__})"
+
+        def main(self, args: argparse.Namespace) -> int:
+            raise CliError(f"the '{name}' verb could not be loaded: {exc}")
+
+    return BrokenVerb
+
+
 def discover_verbs() -> dict[str, type[Verb]]:
-    """Load every verb registered in the entry-point group, by name."""
+    """Load every verb registered in the entry-point group, by name.
+
+    A verb whose package fails to import does not take the others down: it is
+    listed as unavailable and explains itself when called.
+    """
     verbs: dict[str, type[Verb]] = {}
     for ep in entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name not in verbs:
+        if ep.name in verbs:
+            continue
+        try:
             verbs[ep.name] = ep.load()
+        except Exception as exc:  # reported to the user when the verb is used
+            verbs[ep.name] = _broken_verb(ep.name, exc)
     return dict(sorted(verbs.items()))
 
 
@@ -73,6 +93,18 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"spinner-lab {args.verb}: interrupted", file=sys.stderr)
         return 130
+
+
+def run_verb(verb_cls: type[Verb], argv: list[str]) -> int:
+    """Parse ``argv`` for one verb and run it, as ``spinner-lab`` would (for tests and scripts)."""
+    verb = verb_cls()
+    parser = argparse.ArgumentParser(prog=f"spinner-lab {verb_cls.__name__}")
+    verb.add_arguments(parser)
+    try:
+        return int(verb.main(parser.parse_args(argv)) or 0)
+    except CliError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

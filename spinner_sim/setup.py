@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "spinner_sim"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    package_data={PACKAGE: ["data/*", "data/**/*"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="Spinner lab software team",
+    maintainer_email="lab-software@spinner-lab.org",
+    description="Wave-interaction model of capillary spinners, frame renderer, simulated rig node.",
+    license="MIT",
+    entry_points={
+        "console_scripts": [],
+        "spinner_lab.verbs": [],
+    },
+)

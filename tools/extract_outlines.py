@@ -119,12 +119,18 @@ def rotate(points: np.ndarray, angle_rad: float) -> np.ndarray:
     return points @ np.array([[c, s], [-s, c]])
 
 
-def skeleton_points() -> np.ndarray:
-    """MODEL_NOTES 24-point skeleton, chirality +1, theta = 0, (24, 2) mm."""
+def skeleton_points(chirality: int = 1) -> np.ndarray:
+    """MODEL_NOTES 24-point skeleton at theta = 0, (24, 2) mm.
+
+    Per arm 8 points evenly spaced in x from 0 to 5.7 cos 20 deg on
+    y = tan 20 deg |x|, rotated by -2.5 deg, translated by (-1.622, 0.876) mm,
+    mirrored x -> -s x; the other arms are that arm rotated by s 4pi/3, s 2pi/3.
+    """
     x = np.linspace(0.0, 5.7 * np.cos(np.deg2rad(20.0)), 8)
     arm = np.column_stack([x, np.tan(np.deg2rad(20.0)) * np.abs(x)])
     arm = rotate(arm, np.deg2rad(-2.5)) + np.array([-1.622, 0.876])
-    return np.vstack([arm, rotate(arm, 4 * np.pi / 3), rotate(arm, 2 * np.pi / 3)])
+    arm = arm * np.array([-chirality, 1.0])
+    return np.vstack([arm, rotate(arm, chirality * 4 * np.pi / 3), rotate(arm, chirality * 2 * np.pi / 3)])
 
 
 def signed_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:

@@ -1,0 +1,134 @@
+"""Shared helpers for the project's thin rclpy nodes: parameters, diagnostics, time.
+
+Every node declares its parameters with a description and, for numbers, a range
+(`declare_parameters`), refuses bad values at run time with a reason and keeps
+running (`ParameterGuard`), publishes `diagnostics` at 1 Hz (`diagnostic_status`),
+and converts between ROS stamps and integer nanoseconds in one place.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+DIAG_OK = DiagnosticStatus.OK
+DIAG_WARN = DiagnosticStatus.WARN
+DIAG_ERROR = DiagnosticStatus.ERROR
+DIAG_STALE = DiagnosticStatus.STALE
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared parameter: name, default, description and optional numeric range [lo, hi]."""
+
+    name: str
+    default: Any
+    description: str
+    lo: float | None = None
+    hi: float | None = None
+    read_only: bool = False
+
+    def descriptor(self) -> ParameterDescriptor:
+        """The ParameterDescriptor (with range) ROS tools show for this parameter."""
+        desc = ParameterDescriptor(name=self.name, description=self.description, read_only=self.read_only)
+        if self.lo is not None and self.hi is not None and not isinstance(self.default, bool):
+            if isinstance(self.default, int):
+                desc.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=0)]
+            elif isinstance(self.default, float):
+                desc.floating_point_range = [FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi))]
+        return desc
+
+    def check(self, value: Any) -> str | None:
+        """Why ``value`` is unacceptable, or None when it is fine (NaN and out-of-range refused)."""
+        if isinstance(value, float) and not math.isfinite(value):
+            return f"{self.name} must be finite, got {value}"
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if self.lo is not None and value < self.lo:
+                return f"{self.name} = {value} is below its minimum {self.lo}"
+            if self.hi is not None and value > self.hi:
+                return f"{self.name} = {value} is above its maximum {self.hi}"
+        return None
+
+
+def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+    """Declare every spec on ``node``; return the current values by name.
+
+    Raises ValueError naming the parameter if a value given at start-up (command
+    line or YAML) is out of range, so a misconfigured node refuses to start.
+    """
+    values: dict[str, Any] = {}
+    for spec in specs:
+        value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+        problem = spec.check(value)
+        if problem:
+            raise ValueError(problem)
+        values[spec.name] = value
+    return values
+
+
+class ParameterGuard:
+    """Validate run-time parameter changes; refuse bad ones with a reason, apply good ones.
+
+    ``apply(changes)`` receives {name: value} of an accepted batch and may raise
+    ValueError to refuse it (for cross-field checks); the node keeps running either way.
+    """
+
+    def __init__(self, node: Node, specs: Iterable[ParamSpec], apply: Callable[[dict[str, Any]], None]) -> None:
+        self._specs = {s.name: s for s in specs}
+        self._apply = apply
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        changes = {}
+        for p in params:
+            spec = self._specs.get(p.name)
+            if spec is None:
+                continue
+            if spec.read_only:
+                return SetParametersResult(successful=False, reason=f"{p.name} is read-only")
+            problem = spec.check(p.value)
+            if problem:
+                return SetParametersResult(successful=False, reason=problem)
+            changes[p.name] = p.value
+        try:
+            if changes:
+                self._apply(changes)
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+
+def diagnostic_status(
+    name: str, hardware_id: str, level: int, message: str, values: dict[str, Any]
+) -> DiagnosticStatus:
+    """A DiagnosticStatus with ``values`` as string key/value pairs."""
+    return DiagnosticStatus(
+        level=level,
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()],
+    )
+
+
+def ns_to_stamp(t_ns: int) -> Time:
+    """Integer nanoseconds -> builtin_interfaces/Time."""
+    return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def seconds_to_stamp(t_s: float) -> Time:
+    """Seconds (float) -> builtin_interfaces/Time, rounded to the nanosecond."""
+    return ns_to_stamp(round(t_s * 1e9))

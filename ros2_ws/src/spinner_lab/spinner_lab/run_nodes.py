@@ -1,0 +1,112 @@
+"""Which node processes a run starts, with which parameters (ROS-free).
+
+Translates a :class:`~spinner_lab.run_config.RunConfig` into one
+:class:`~spinner_lab.supervisor.ProcessSpec` per node, each with a ROS parameter
+YAML file written into the session. Executables are found the way ``ros2 run``
+finds them: ``<prefix>/lib/<package>/<executable>`` on AMENT_PREFIX_PATH.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from spinner_lab.run_config import RunConfig
+from spinner_lab.supervisor import ProcessSpec
+
+
+def find_executable(package: str, executable: str) -> Path:
+    """``<prefix>/lib/<package>/<executable>`` for the first prefix that has it, as ``ros2 run`` does."""
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        candidate = Path(prefix) / "lib" / package / executable
+        if prefix and candidate.is_file() and os.access(candidate, os.X_OK):
+            return candidate
+    raise FileNotFoundError(
+        f"executable '{executable}' of package '{package}' not found on AMENT_PREFIX_PATH "
+        "(is ros2_ws/install/setup.bash sourced and the workspace built?)"
+    )
+
+
+def write_params(path: Path, node_name: str, params: dict[str, Any]) -> Path:
+    """Write a ROS 2 parameter file for one node."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump({node_name: {"ros__parameters": params}}, sort_keys=True))
+    return path
+
+
+def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]]:
+    """{process name: (package, executable, parameters)} for every node of the run, in start order.
+
+    The recorder is first so that it sees every topic from the start; the source of
+    the clock (spinner_sim) is last.
+    """
+    sim = cfg.mode == "sim"
+    xs = [s.position_mm[0] for s in cfg.spinners]
+    ys = [s.position_mm[1] for s in cfg.spinners]
+    exclude = list(cfg.record.exclude)
+    nodes: dict[str, tuple[str, str, dict[str, Any]]] = {}
+    nodes["recorder"] = ("spinner_lab", "recorder", {
+        "topics": [] if cfg.record.topics == "all" else list(cfg.record.topics),
+        "exclude": exclude or [""],
+    })
+    nodes["shaker"] = ("shaker_bridge", "shaker_node", {
+        "backend": "sim" if sim else "nidaqmx",
+        "frequency_hz": cfg.drive.frequency_hz,
+        "gamma_g": cfg.drive.gamma_g,
+        "ramp_g_s": cfg.drive.ramp_g_s,
+        "autostart": True,
+        "seed": cfg.seed,
+    })
+    camera_mode = (not sim) or cfg.sim_output == "camera"
+    if camera_mode:
+        nodes["tracker"] = ("spinner_tracker", "tracker_node", {
+            "input": "topic",
+            "image_transport": "raw",
+            "px_per_mm": cfg.camera.px_per_mm,
+            "anchors_x_mm": xs,
+            "anchors_y_mm": ys,
+            "image_width_px": cfg.camera.width_px,
+            "image_height_px": cfg.camera.height_px,
+        })
+    if sim:
+        nodes["sim"] = ("spinner_sim", "sim_node", {
+            "output_mode": cfg.sim_output,
+            "designs": [s.design for s in cfg.spinners],
+            "chiralities": [s.chirality for s in cfg.spinners],
+            "positions_x_mm": xs,
+            "positions_y_mm": ys,
+            "free_speeds_rad_s": [s.free_speed_rad_s for s in cfg.spinners],
+            "theta0_rad": [s.theta0_rad for s in cfg.spinners],
+            "frequency_hz": cfg.drive.frequency_hz,
+            "gamma_g": cfg.drive.gamma_g,
+            "follow_shaker": cfg.follow_shaker,
+            "real_time_factor": cfg.real_time_factor,
+            "publish_clock": True,
+            "frame_rate_hz": cfg.camera.frame_rate_hz,
+            "width_px": cfg.camera.width_px,
+            "height_px": cfg.camera.height_px,
+            "px_per_mm": cfg.camera.px_per_mm,
+            "noise_dn": cfg.camera.noise_dn,
+            "blur_px": cfg.camera.blur_px,
+            "publish_compressed": cfg.camera.compressed == "png",
+            "seed": cfg.seed,
+        })
+    return nodes
+
+
+def process_specs(cfg: RunConfig, session_dir: Path) -> list[ProcessSpec]:
+    """One ProcessSpec per node, parameter files written to ``session_dir/params``."""
+    specs = []
+    sim_time = ["-p", "use_sim_time:=true"] if cfg.mode == "sim" else []
+    for name, (package, executable, params) in node_parameters(cfg).items():
+        node_name = f"{name}"
+        pfile = write_params(session_dir / "params" / f"{name}.yaml", node_name, params)
+        argv = [str(find_executable(package, executable))]
+        if name == "recorder":
+            argv += ["--out", str(session_dir / "bag")]
+        argv += ["--ros-args", "-r", f"__node:={node_name}", "--params-file", str(pfile), *sim_time]
+        specs.append(ProcessSpec(name=name, argv=argv))
+    return specs

@@ -1,0 +1,106 @@
+"""Start the nodes of a run as separate processes, watch them, stop them cleanly.
+
+ROS-free: a process is an argv plus environment. Each process's output goes to
+its own log file. A process that exits on its own during the run (any exit code)
+is reported by name; stopping sends SIGINT (rclpy's clean shutdown), then
+SIGTERM, then SIGKILL, each after a grace period, in the reverse order of start
+(so that the recorder, started first, is stopped last and sees everything).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """One process of a run: a unique name, the command line, extra environment."""
+
+    name: str
+    argv: list[str]
+    env: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class ProcessExit:
+    """A process that ended: its name, exit code and the tail of its log."""
+
+    name: str
+    returncode: int
+    log_tail: str
+
+
+class Supervisor:
+    """Owns the processes of one run; logs go to ``log_dir/<name>.log``."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self._procs: dict[str, subprocess.Popen] = {}
+        self._logs: dict[str, Path] = {}
+
+    def start(self, spec: ProcessSpec) -> None:
+        """Start one process in its own process group (so Ctrl-C reaches only the supervisor)."""
+        if spec.name in self._procs:
+            raise ValueError(f"process name {spec.name!r} is used twice")
+        log_path = self.log_dir / f"{spec.name}.log"
+        with open(log_path, "w") as log:
+            self._procs[spec.name] = subprocess.Popen(
+                spec.argv,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                env={**os.environ, **spec.env},
+                start_new_session=True,
+            )
+        self._logs[spec.name] = log_path
+
+    def names(self) -> list[str]:
+        """Names of the processes started, in start order."""
+        return list(self._procs)
+
+    def exited(self) -> list[ProcessExit]:
+        """Processes that have ended so far."""
+        return [
+            ProcessExit(name, proc.returncode, self.log_tail(name))
+            for name, proc in self._procs.items()
+            if proc.poll() is not None
+        ]
+
+    def log_tail(self, name: str, lines: int = 15) -> str:
+        """The last lines of a process's log."""
+        try:
+            return "\n".join(self._logs[name].read_text(errors="replace").splitlines()[-lines:])
+        except OSError:
+            return ""
+
+    def stop_all(self, grace_s: float = 8.0) -> dict[str, int]:
+        """Stop every process, newest first; return each one's exit code."""
+        for name in reversed(list(self._procs)):
+            self._stop(self._procs[name], grace_s)
+        return {name: proc.returncode for name, proc in self._procs.items()}
+
+    def stop(self, name: str, grace_s: float = 8.0) -> int:
+        """Stop one process (SIGINT, then SIGTERM, then SIGKILL); return its exit code."""
+        proc = self._procs[name]
+        self._stop(proc, grace_s)
+        return proc.returncode
+
+    @staticmethod
+    def _stop(proc: subprocess.Popen, grace_s: float) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if proc.poll() is not None:
+                return
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                return
+            deadline = time.monotonic() + (grace_s if sig != signal.SIGKILL else 5.0)
+            while time.monotonic() < deadline and proc.poll() is None:
+                time.sleep(0.05)
+        proc.wait()

@@ -1,0 +1,51 @@
+"""The process supervisor: logs per process, notices a death by name, stops cleanly in reverse order."""
+
+import sys
+import time
+
+from spinner_lab.supervisor import ProcessSpec, Supervisor
+
+SLEEPER = (
+    "import signal, sys, time\n"
+    "signal.signal(signal.SIGINT, lambda *a: (print('clean stop', flush=True), sys.exit(0)))\n"
+    "print('up', flush=True)\ntime.sleep(60)\n"
+)
+
+
+def _spec(name: str, code: str) -> ProcessSpec:
+    return ProcessSpec(name=name, argv=[sys.executable, "-c", code])
+
+
+def _wait_for(predicate, timeout_s: float = 20.0) -> bool:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_dead_process_is_reported_by_name_and_stop_is_clean(tmp_path):
+    sup = Supervisor(tmp_path / "logs")
+    sup.start(_spec("alive", SLEEPER))
+    sup.start(_spec("crasher", "import sys; print('boom'); sys.exit(3)"))
+    assert _wait_for(lambda: sup.exited())
+    dead = sup.exited()
+    assert [(d.name, d.returncode) for d in dead] == [("crasher", 3)]
+    assert "boom" in dead[0].log_tail
+    assert _wait_for(lambda: "up" in (tmp_path / "logs" / "alive.log").read_text())
+    codes = sup.stop_all(grace_s=5.0)
+    assert codes == {"alive": 0, "crasher": 3}
+    assert "clean stop" in (tmp_path / "logs" / "alive.log").read_text()
+
+
+def test_process_ignoring_sigint_is_terminated(tmp_path):
+    sup = Supervisor(tmp_path / "logs")
+    stubborn = (
+        "import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\nprint('up', flush=True)\ntime.sleep(60)\n"
+    )
+    sup.start(_spec("stubborn", stubborn))
+    assert _wait_for(lambda: "up" in (tmp_path / "logs" / "stubborn.log").read_text())
+    t0 = time.monotonic()
+    assert sup.stop("stubborn", grace_s=0.5) != 0
+    assert time.monotonic() - t0 < 5.0

@@ -21,7 +21,11 @@ setup(
     description="Bath acceleration control: estimator, controller, safety, DAQ backends, node.",
     license="MIT",
     entry_points={
-        "console_scripts": [],
-        "spinner_lab.verbs": [],
+        "console_scripts": [
+            "shaker_node = shaker_bridge.shaker_node:main",
+        ],
+        "spinner_lab.verbs": [
+            "shaker = shaker_bridge.cli:ShakerVerb",
+        ],
     },
 )

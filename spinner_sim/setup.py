@@ -21,7 +21,14 @@ setup(
     description="Wave-interaction model of capillary spinners, frame renderer, simulated rig node.",
     license="MIT",
     entry_points={
-        "console_scripts": [],
-        "spinner_lab.verbs": [],
+        "console_scripts": [
+            "sim_node = spinner_sim.sim_node:main",
+        ],
+        "spinner_lab.verbs": [
+            "simulate = spinner_sim.cli:SimulateVerb",
+            "force-profile = spinner_sim.cli:ForceProfileVerb",
+            "sweep = spinner_sim.cli:SweepVerb",
+            "torque-map = spinner_sim.cli:TorqueMapVerb",
+        ],
     },
 )

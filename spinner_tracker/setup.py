@@ -21,7 +21,11 @@ setup(
     description="Live angle and angular-speed tracking of capillary spinners from camera frames.",
     license="MIT",
     entry_points={
-        "console_scripts": [],
-        "spinner_lab.verbs": [],
+        "console_scripts": [
+            "tracker_node = spinner_tracker.tracker_node:main",
+        ],
+        "spinner_lab.verbs": [
+            "track = spinner_tracker.cli:TrackVerb",
+        ],
     },
 )

@@ -25,6 +25,15 @@ def start_python(script: str | Path, *args: str, env: dict[str, str] | None = No
     )
 
 
+def start_node(package: str, executable: str, *ros_args: str, env: dict[str, str] | None = None) -> subprocess.Popen:
+    """Start an installed node as ``ros2 run`` would, with ``--ros-args`` followed by ``ros_args``."""
+    from spinner_lab.run_nodes import find_executable
+
+    argv = [str(find_executable(package, executable)), "--ros-args", *ros_args]
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, **(env or {})})
+
+
 def stop(proc: subprocess.Popen, timeout_s: float = 10.0) -> tuple[str, str]:
     """Interrupt a process (SIGINT, then kill), returning its (stdout, stderr)."""
     if proc.poll() is None:

@@ -13,7 +13,7 @@ uint32 channel_count
 string[] channel_names
 # Calibrated accelerations, g, interleaved by sample: [s0c0, s0c1, s1c0, s1c1, ...].
 float32[] samples_g
-# Drive output samples in the backend's unit, one per sample (same clock).
+# Drive output samples in the backend's unit, one per sample (same clock); empty when the backend does not report them.
 float32[] drive
 # Drive frequency while this block was generated, Hz.
 float64 frequency_hz

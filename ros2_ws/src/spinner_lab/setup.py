@@ -6,6 +6,8 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
+    package_data={PACKAGE: ["data/*.yaml", "data/syncspinners/LICENSE", "data/syncspinners/*.md",
+                            "data/syncspinners/*/*.csv"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -20,7 +22,16 @@ setup(
     entry_points={
         "console_scripts": [
             "spinner-lab = spinner_lab.cli:main",
+            "recorder = spinner_lab.recorder:main",
+            "player = spinner_lab.player:main",
         ],
-        "spinner_lab.verbs": [],
+        "spinner_lab.verbs": [
+            "run = spinner_lab.run_cli:RunVerb",
+            "analyze = spinner_lab.analyze_cli:AnalyzeVerb",
+            "record = spinner_lab.session_cli:RecordVerb",
+            "replay = spinner_lab.session_cli:ReplayVerb",
+            "info = spinner_lab.session_cli:InfoVerb",
+            "recover = spinner_lab.session_cli:RecoverVerb",
+        ],
     },
 )

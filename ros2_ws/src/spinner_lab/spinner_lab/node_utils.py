@@ -132,3 +132,43 @@ def stamp_to_ns(stamp: Time) -> int:
 def seconds_to_stamp(t_s: float) -> Time:
     """Seconds (float) -> builtin_interfaces/Time, rounded to the nanosecond."""
     return ns_to_stamp(round(t_s * 1e9))
+
+
+def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | None = None) -> int:
+    """Start rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly; return the exit code.
+
+    rclpy's own signal handler is disabled so that a signal never invalidates the
+    context in the middle of a callback; both signals raise KeyboardInterrupt in the
+    spinning thread instead. A ValueError from the factory (bad parameters) is
+    logged as a configuration error and gives exit code 2.
+    """
+    import signal
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    def _interrupt(_signum, _frame) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _interrupt)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = factory()
+    except ValueError as exc:
+        rclpy.logging.get_logger(logger_name).error(f"bad configuration: {exc}")
+        rclpy.try_shutdown()
+        return 2
+    except KeyboardInterrupt:
+        rclpy.try_shutdown()
+        return 0
+    try:
+        rclpy.spin(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        close = getattr(node, "close", None)
+        if callable(close):
+            close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -17,6 +17,10 @@ import yaml
 from spinner_lab.run_config import RunConfig
 from spinner_lab.supervisor import ProcessSpec
 
+START_DELAY_S = 3.0
+"""Wall seconds the simulator waits before its clock starts, so that the recorder and the
+tracker have discovered it and nothing of the run is missed."""
+
 
 def find_executable(package: str, executable: str) -> Path:
     """``<prefix>/lib/<package>/<executable>`` for the first prefix that has it, as ``ros2 run`` does."""
@@ -68,8 +72,8 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "px_per_mm": cfg.camera.px_per_mm,
             "anchors_x_mm": xs,
             "anchors_y_mm": ys,
-            "image_width_px": cfg.camera.width_px,
-            "image_height_px": cfg.camera.height_px,
+            # in simulation the first frame shows theta(0): report absolute angles from it
+            "initial_theta_rad": [s.theta0_rad for s in cfg.spinners] if sim else [0.0],
         })
     if sim:
         nodes["sim"] = ("spinner_sim", "sim_node", {
@@ -85,6 +89,7 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "follow_shaker": cfg.follow_shaker,
             "real_time_factor": cfg.real_time_factor,
             "publish_clock": True,
+            "start_delay_s": START_DELAY_S,
             "frame_rate_hz": cfg.camera.frame_rate_hz,
             "width_px": cfg.camera.width_px,
             "height_px": cfg.camera.height_px,
@@ -97,16 +102,22 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
     return nodes
 
 
+def resolve_executables(cfg: RunConfig) -> dict[str, Path]:
+    """The executable of every node of the run (FileNotFoundError naming a missing one)."""
+    return {name: find_executable(pkg, exe) for name, (pkg, exe, _) in node_parameters(cfg).items()}
+
+
 def process_specs(cfg: RunConfig, session_dir: Path) -> list[ProcessSpec]:
     """One ProcessSpec per node, parameter files written to ``session_dir/params``."""
     specs = []
     sim_time = ["-p", "use_sim_time:=true"] if cfg.mode == "sim" else []
-    for name, (package, executable, params) in node_parameters(cfg).items():
+    executables = resolve_executables(cfg)
+    for name, (_package, _executable, params) in node_parameters(cfg).items():
         node_name = f"{name}"
         pfile = write_params(session_dir / "params" / f"{name}.yaml", node_name, params)
-        argv = [str(find_executable(package, executable))]
+        argv = [str(executables[name])]
         if name == "recorder":
-            argv += ["--out", str(session_dir / "bag")]
+            argv += ["--out", str(session_dir / "bag"), "--run-description", str(session_dir / "run.yaml")]
         argv += ["--ros-args", "-r", f"__node:={node_name}", "--params-file", str(pfile), *sim_time]
         specs.append(ProcessSpec(name=name, argv=argv))
     return specs

@@ -19,8 +19,8 @@ sim:
   follow_shaker: true
   seed: 1
 camera:
-  width_px: 512
-  height_px: 192
+  width_px: 576
+  height_px: 240
   px_per_mm: 12.0
   frame_rate_hz: 3.0
   noise_dn: 5.0

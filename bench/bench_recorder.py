@@ -1,0 +1,223 @@
+"""Recorder throughput: 1280x1024 mono8 at 30 fps + 10 kHz two-channel blocks + state topics.
+
+Run: .venv/bin/python bench/bench_recorder.py [--duration-s 30]   (the issue's target: 300)
+
+A publisher process sends, for the duration: /camera/image_raw (sensor_msgs/Image,
+1280x1024 mono8, 30 Hz, reliable), /shaker/accel (std_msgs/Float64MultiArray, 2 x 1000
+samples per 0.1 s block = 10 kHz two-channel), /shaker/state (Float64MultiArray, 8
+values, 100 Hz) and /spinners/state (Float64MultiArray, 12 values, 30 Hz). The
+recorder (spinner_lab.recorder, its own process) records them. Printed: messages
+sent vs recorded (drops), the recorder's CPU (% of one core), peak RSS, payload and
+file write rates; and, in the same run, the baselines, in MiB per CPU-second: the same
+camera payload written without DDS by mcap's stock Writer (zstd level 3), by the
+session's own MCAP writer (zstd level 1), and by plain file writes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SPINNER_LAB = ROOT / "ros2_ws" / "src" / "spinner_lab"
+sys.path.insert(0, str(SPINNER_LAB))
+
+WIDTH, HEIGHT, FPS = 1280, 1024, 30.0
+ACCEL_BLOCK, ACCEL_RATE_HZ = 1000, 10.0
+TOPICS = {  # topic: rate in Hz
+    "/camera/image_raw": FPS,
+    "/shaker/accel": ACCEL_RATE_HZ,
+    "/shaker/state": 100.0,
+    "/spinners/state": 30.0,
+}
+
+
+def synthetic_frames(n: int) -> list[np.ndarray]:
+    """Camera-like frames: smooth illumination, two dark blobs, sensor noise (compressible like real ones)."""
+    rng = np.random.default_rng(1)
+    v, u = np.mgrid[0:HEIGHT, 0:WIDTH]
+    base = 170 + 30 * np.cos((u - WIDTH / 2) / WIDTH * 2.5) * np.cos((v - HEIGHT / 2) / HEIGHT * 2.5)
+    frames = []
+    for k in range(n):
+        img = base.copy()
+        for cx in (500 + 3 * k, 780 - 3 * k):
+            img[(u - cx) ** 2 + (v - 512) ** 2 < 110**2] = 40
+        img += rng.normal(0, 2.0, img.shape)
+        frames.append(np.clip(img, 0, 255).astype(np.uint8))
+    return frames
+
+
+def serialized_payloads() -> dict[str, list[bytes]]:
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Image
+    from std_msgs.msg import Float64MultiArray
+
+    out: dict[str, list[bytes]] = {"/camera/image_raw": []}
+    for k, frame in enumerate(synthetic_frames(8)):
+        msg = Image(height=HEIGHT, width=WIDTH, encoding="mono8", step=WIDTH)
+        msg.header.frame_id, msg.header.stamp.sec = "camera", k
+        msg.data = frame.tobytes()
+        out["/camera/image_raw"].append(serialize_message(msg))
+    t = np.arange(2 * ACCEL_BLOCK) / 10_000.0
+    out["/shaker/accel"] = [serialize_message(Float64MultiArray(data=list(np.sin(2 * np.pi * 90 * t + k))))
+                            for k in range(4)]
+    out["/shaker/state"] = [serialize_message(Float64MultiArray(data=[float(k)] * 8)) for k in range(4)]
+    out["/spinners/state"] = [serialize_message(Float64MultiArray(data=[float(k)] * 12)) for k in range(4)]
+    return out
+
+
+def run_publisher(duration_s: float) -> None:
+    """The publisher process: pre-serialized messages at their rates, after the recorder matched."""
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import Image
+    from std_msgs.msg import Float64MultiArray
+
+    payloads = serialized_payloads()
+    rclpy.init()
+    node = Node("bench_publisher")
+    pubs = {name: node.create_publisher(Image if "image" in name else Float64MultiArray, name,
+                                        QoSProfile(depth=10)) for name in TOPICS}
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and min(p.get_subscription_count() for p in pubs.values()) < 1:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)
+    sent = dict.fromkeys(TOPICS, 0)
+    start = time.monotonic()
+    next_due = dict.fromkeys(TOPICS, start)
+    while True:
+        now = time.monotonic()
+        if now - start >= duration_s:
+            break
+        for name, rate in TOPICS.items():
+            if now >= next_due[name]:
+                data = payloads[name]
+                pubs[name].publish(data[sent[name] % len(data)])
+                sent[name] += 1
+                next_due[name] += 1.0 / rate
+        time.sleep(max(0.0, min(next_due.values()) - time.monotonic()))
+    print(json.dumps({"sent": sent, "elapsed_s": time.monotonic() - start}), flush=True)
+    time.sleep(1.0)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def proc_cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def proc_rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return 0.0
+
+
+def baseline_rates(payloads: dict[str, list[bytes]], seconds: float, tmp: Path) -> dict[str, float]:
+    """MiB per CPU-second of writing the camera frames of ``seconds`` without DDS, three ways."""
+    from mcap.writer import CompressionType, Writer
+    from spinner_lab.session.mcap_writer import ChunkedMcapWriter
+
+    frames = [payloads["/camera/image_raw"][k % 8] for k in range(int(FPS * seconds))]
+    total_mib = sum(len(f) for f in frames) / 2**20
+    rates = {}
+    t0 = time.process_time()
+    with open(tmp / "stock.mcap", "wb") as f:
+        w = Writer(f, chunk_size=768 * 1024, compression=CompressionType.ZSTD)
+        w.start(profile="ros2")
+        sid = w.register_schema("sensor_msgs/msg/Image", "ros2msg", b"")
+        cid = w.register_channel("/camera/image_raw", "cdr", sid)
+        for i, data in enumerate(frames):
+            w.add_message(cid, log_time=i, data=data, publish_time=i)
+        w.finish()
+    rates["mcap stock Writer, zstd 3"] = total_mib / (time.process_time() - t0)
+    t0 = time.process_time()
+    with open(tmp / "session.mcap", "wb") as f:
+        w = ChunkedMcapWriter(f, chunk_size_bytes=768 * 1024, zstd_level=1)
+        w.start("ros2", "bench")
+        sid = w.register_schema("sensor_msgs/msg/Image", "ros2msg", b"")
+        cid = w.register_channel("/camera/image_raw", "cdr", sid, {})
+        for i, data in enumerate(frames):
+            w.add_message(cid, i, data, i)
+        w.finish()
+    rates["session MCAP writer, zstd 1"] = total_mib / (time.process_time() - t0)
+    t0 = time.process_time()
+    with open(tmp / "baseline.raw", "wb") as f:
+        for data in frames:
+            f.write(data)
+        f.flush()
+    rates["plain file write"] = total_mib / (time.process_time() - t0)
+    return rates
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration-s", type=float, default=30.0)
+    parser.add_argument("--publisher", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.publisher:
+        run_publisher(args.duration_s)
+        return 0
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SPINNER_LAB), os.environ.get("PYTHONPATH", "")])}
+    with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp_name:
+        tmp = Path(tmp_name)
+        bag = tmp / "bench_session"
+        recorder = subprocess.Popen([sys.executable, "-m", "spinner_lab.recorder", "--out", str(bag),
+                                     "--topics", *TOPICS, "--discovery-period-s", "0.2"],
+                                    env=env, stderr=subprocess.PIPE, text=True)
+        publisher = subprocess.Popen([sys.executable, __file__, "--publisher", "--duration-s", str(args.duration_s)],
+                                     env=env, stdout=subprocess.PIPE, text=True)
+        peak_rss, cpu0, t_cpu0 = 0.0, None, None
+        while publisher.poll() is None:
+            time.sleep(0.5)
+            peak_rss = max(peak_rss, proc_rss_mb(recorder.pid))
+            if cpu0 is None and sum(p.stat().st_size for p in bag.glob("*.mcap")) > 2**20:
+                cpu0, t_cpu0 = proc_cpu_s(recorder.pid), time.monotonic()  # data is flowing
+        cpu1, t_cpu1 = proc_cpu_s(recorder.pid), time.monotonic()
+        report = json.loads(publisher.stdout.read().strip().splitlines()[-1])
+        time.sleep(1.0)
+        recorder.send_signal(subprocess.signal.SIGINT)
+        _, rec_err = recorder.communicate(timeout=120)
+        if recorder.returncode != 0:
+            print(rec_err, file=sys.stderr)
+            return 1
+        from spinner_lab.session import SessionReader
+
+        reader = SessionReader(bag)
+        counts = reader.message_counts()
+        dropped_field = reader.bag_metadata.custom_data.get("spinner_lab.dropped_messages", "?")
+        file_mb = sum(p.stat().st_size for p in reader.files) / 2**20
+        payload_mb = sum(len(p[0]) * report["sent"][t] for t, p in serialized_payloads().items()) / 2**20
+        elapsed = report["elapsed_s"]
+        cpu_pct = 100 * (cpu1 - (cpu0 or 0)) / (t_cpu1 - (t_cpu0 or t_cpu1 - elapsed))
+        baselines = baseline_rates(serialized_payloads(), min(args.duration_s, 10.0), tmp)
+    print(f"duration: {elapsed:.1f} s (requested {args.duration_s:g} s)")
+    for topic, n_sent in report["sent"].items():
+        print(f"  {topic:<20} sent {n_sent:6d}  recorded {counts.get(topic, 0):6d}  "
+              f"lost {n_sent - counts.get(topic, 0):4d}")
+    total_lost = sum(n - counts.get(t, 0) for t, n in report["sent"].items())
+    print(f"messages lost: {total_lost} (recorder-counted drops: {dropped_field})")
+    print(f"recorder CPU: {cpu_pct:.0f} % of one core; peak RSS {peak_rss:.0f} MiB")
+    print(f"payload rate: {payload_mb / elapsed:.1f} MiB/s; file write rate {file_mb / elapsed:.1f} MiB/s "
+          f"(compression ratio {payload_mb / file_mb:.2f})")
+    recorder_rate = (payload_mb / elapsed) / (cpu_pct / 100)
+    print(f"recorder (DDS + storage): {recorder_rate:.0f} MiB per CPU-second")
+    for name, rate in baselines.items():
+        print(f"  baseline {name:<28} {rate:7.0f} MiB/CPU-s  (recorder / baseline = {recorder_rate / rate:.2f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,273 @@
+"""Benchmark of spinner_tracker: accuracy, unwrapping, identity and speed.
+
+Run: ``.venv/bin/python bench/bench_tracker.py [--quick] [--part accuracy|unwrap|speed]``
+(single core; about two minutes on an idle machine).
+
+Frames come from spinner_sim's renderer (real CAD outlines), never from the
+tracker's own model. The baseline, measured in the same run, is the paper's
+approach: whole-ROI rigid ECC registration of each frame against the first,
+without seeding (identity start), angles unwrapped with np.unwrap(3 theta) / 3.
+
+1. Accuracy (targets: 12 px/mm, blur 1 px, noise 5 DN, illumination gradient:
+   RMS <= 0.02 deg, max <= 0.1 deg; noise 20 DN, blur 2.5 px or 6 px/mm:
+   RMS <= 0.1 deg). Two spinners turning at +0.9 and -1.3 rad/s, 3 fps.
+2. Identity: swaps counted over every rendered accuracy run (target: 0).
+3. Unwrapping: one hour at 3 fps, 3 % dropped frames, an 8 s gap every 5 min,
+   speeds that drift, stop and reverse; angle stream only (target: 0 slips).
+4. Speed on one core: frames/s for 1280 x 1024 with 2, 8 and 32 spinners
+   (target >= 150 frames/s with 2), from the thread's CPU time (so that other
+   processes on a shared machine do not count), and the wall-clock p95 latency.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT / "spinner_sim"), str(ROOT / "spinner_tracker")]
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+from spinner_sim.render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose  # noqa: E402
+from spinner_tracker.angle import PERIOD_RAD  # noqa: E402
+from spinner_tracker.calibration import Calibration  # noqa: E402
+from spinner_tracker.config import TrackerConfig  # noqa: E402
+from spinner_tracker.speed import SpeedEstimator  # noqa: E402
+from spinner_tracker.tracker import Tracker  # noqa: E402
+from spinner_tracker.unwrap import AngleFollower, BranchUnwrapper  # noqa: E402
+
+cv2.setNumThreads(1)
+
+CENTRES_MM = ((-14.0, 3.0), (16.0, -5.0))
+DESIGNS = (("main", 1), ("phase_drift", -1))
+OMEGA_RAD_S = (0.9, -1.3)
+THETA0_RAD = (0.3, -1.1)
+
+
+def poses_at(t_s: float) -> list[SpinnerPose]:
+    return [SpinnerPose(d, s, c, th0 + w * t_s)
+            for (d, s), c, th0, w in zip(DESIGNS, CENTRES_MM, THETA0_RAD, OMEGA_RAD_S, strict=True)]
+
+
+class UnseededEcc:
+    """The baseline: each spinner's raw ROI registered (rigid ECC from identity) against the first."""
+
+    def __init__(self, first: np.ndarray, centres_px: list[tuple[float, float]], half_px: int):
+        self.half = half_px
+        self.corners = [(round(u) - half_px, round(v) - half_px) for u, v in centres_px]
+        self.templates = [self._crop(first, c) for c in self.corners]
+        self.previous = [0.0] * len(self.corners)
+
+    def _crop(self, image: np.ndarray, corner: tuple[int, int]) -> np.ndarray:
+        u0, v0 = corner
+        side = 2 * self.half + 1
+        return image[v0 : v0 + side, u0 : u0 + side].astype(np.float32)
+
+    def angles(self, image: np.ndarray) -> list[float]:
+        out = []
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 60, 1e-7)
+        for k, corner in enumerate(self.corners):
+            warp = np.eye(2, 3, dtype=np.float32)
+            try:
+                _, warp = cv2.findTransformECC(self.templates[k], self._crop(image, corner), warp,
+                                               cv2.MOTION_EUCLIDEAN, criteria, None, 1)
+                angle = math.atan2(float(warp[0, 1]), float(warp[0, 0]))  # CCW on screen
+            except cv2.error:
+                angle = math.nan
+            out.append(angle)
+        return out
+
+
+def match_ids(measurements, centres_px) -> int:
+    """Identity swaps: measurements whose centre is nearer another spinner's true centre."""
+    swaps = 0
+    for k, m in enumerate(measurements):
+        if math.isnan(m.x_px):
+            continue
+        d = [math.hypot(m.x_px - u, m.y_px - v) for u, v in centres_px]
+        swaps += int(int(np.argmin(d)) != k)
+    return swaps
+
+
+def accuracy(label: str, px_per_mm: float, style: SceneStyle, frames: int, rms_target: float,
+             max_target: float | None) -> tuple[bool, int]:
+    camera = CameraModel(px_per_mm=px_per_mm)
+    renderer = FrameRenderer(camera, style)
+    times = np.arange(frames) / 3.0
+    images = [renderer.render(poses_at(float(t)), i) for i, t in enumerate(times)]
+    centres_px = [tuple(camera.lab_to_px(c)) for c in CENTRES_MM]
+    truth = np.array([[w * t for w in OMEGA_RAD_S] for t in times])
+    results: dict[str, np.ndarray] = {}
+    swaps = 0
+    for method in ("profile", "ecc", "moment"):
+        tracker = Tracker(TrackerConfig(calibration=Calibration(px_per_mm=px_per_mm), method=method))
+        est, statuses = [], []
+        for i, (img, t) in enumerate(zip(images, times, strict=True)):
+            ms = tracker.process(img, float(t), i)
+            swaps += match_ids(ms, centres_px)
+            est.append([m.theta_rad for m in ms])
+            statuses += [str(m.status) for m in ms]
+        bad = sum(s not in ("OK", "REACQUIRED") for s in statuses)
+        results[method] = np.degrees(np.asarray(est) - truth)
+        if bad:
+            print(f"    {method}: {bad} measurements not OK")
+    sizing = Tracker(TrackerConfig(calibration=Calibration(px_per_mm=px_per_mm)))
+    sizing.process(images[0], 0.0, 0)  # the same ROI size as the tracker's
+    baseline = UnseededEcc(images[0], centres_px, sizing.spinners[0].template.geometry.half_size_px)
+    raw = np.array([baseline.angles(img) for img in images])
+    unwrapped = np.unwrap(3 * np.nan_to_num(raw), axis=0) / 3
+    results["baseline"] = np.degrees(unwrapped - truth)
+    print(f"  {label}:")
+    ok = True
+    for name, err in results.items():
+        rms = float(np.sqrt(np.mean(err**2)))
+        worst = float(np.max(np.abs(err)))
+        failed = int(np.sum(np.abs(err) > 1.0))
+        line = f"    {name:9s} RMS {rms:9.4f} deg  max {worst:9.4f} deg  frames off by > 1 deg: {failed}"
+        if name == "profile":
+            passed = rms <= rms_target and (max_target is None or worst <= max_target)
+            ok &= passed
+            line += f"   target RMS <= {rms_target}" + (f", max <= {max_target}" if max_target else "")
+            line += "  PASS" if passed else "  FAIL"
+        print(line)
+    return ok, swaps
+
+
+def true_speed(t: np.ndarray) -> np.ndarray:
+    """Drifting speed that stops and reverses (|alpha| < 0.005 rad/s^2)."""
+    return 0.22 * np.cos(2 * np.pi * t / 900.0) + 0.05 * np.sin(2 * np.pi * t / 130.0)
+
+
+def unwrap_hour(seed: int = 5) -> bool:
+    rng = np.random.default_rng(seed)
+    fps, duration_s = 3.0, 3600.0
+    t = np.arange(0.0, duration_s, 1.0 / fps)
+    dt = 1.0 / fps
+    theta = np.cumsum(true_speed(t)) * dt
+    keep = rng.random(t.size) >= 0.03
+    for start in np.arange(120.0, duration_s, 300.0):  # an 8 s gap every five minutes
+        keep &= ~((t >= start) & (t < start + 8.0))
+    t_kept, theta_kept = t[keep], theta[keep]
+    raw = (theta_kept + rng.normal(0.0, math.radians(0.02), t_kept.size)) % PERIOD_RAD
+    follower = AngleFollower(BranchUnwrapper(), SpeedEstimator())
+    est = np.empty_like(raw)
+    resets = 0
+    for i, (r, ti) in enumerate(zip(raw, t_kept, strict=True)):
+        result = follower.update(float(r), float(ti))
+        est[i] = result.theta_rad
+        resets += int(result.reset)
+    branch = np.round((est - theta_kept - (est[0] - theta_kept[0])) / PERIOD_RAD)
+    slips = int(np.count_nonzero(np.diff(branch)))
+    plain = np.unwrap(3 * raw) / 3
+    plain_branch = np.round((plain - theta_kept - (plain[0] - theta_kept[0])) / PERIOD_RAD)
+    plain_slips = int(np.count_nonzero(np.diff(plain_branch)))
+    alpha = float(np.max(np.abs(np.gradient(true_speed(t), t))))
+    print(f"  1 h at 3 fps, {100 * (1 - keep.mean()):.1f} % frames missing (3 % dropped + 8 s gaps every 5 min), "
+          f"|omega| <= {np.max(np.abs(true_speed(t))):.2f} rad/s, |alpha| <= {alpha:.4f} rad/s^2")
+    print(f"    speed-predicted branch: {slips} slips, {resets} unwrap resets   "
+          f"baseline np.unwrap(3 theta)/3: {plain_slips} slips   target 0 slips  {'PASS' if slips == 0 else 'FAIL'}")
+    return slips == 0
+
+
+def grid_poses(n: int, theta_rad: float) -> list[SpinnerPose]:
+    if n == 2:
+        return [SpinnerPose("main", 1, c, theta_rad) for c in CENTRES_MM]
+    cols = 8 if n >= 8 else n
+    rows = max(1, n // cols)
+    xs = (np.arange(cols) - (cols - 1) / 2) * 12.8
+    ys = (np.arange(rows) - (rows - 1) / 2) * 20.0
+    return [SpinnerPose("main", 1 if (i + j) % 2 else -1, (float(x), float(y)), theta_rad * (1 + 0.1 * i))
+            for j, y in enumerate(ys) for i, x in enumerate(xs)][:n]
+
+
+def speed(counts: tuple[int, ...], frames: int) -> bool:
+    """Cost per frame; also counts identity swaps (centres jitter by 0.3 mm, neighbours 12.8 mm apart)."""
+    camera = CameraModel()
+    renderer = FrameRenderer(camera, SceneStyle(jitter_mm=0.3))
+    ok = True
+    for n in counts:
+        poses = [grid_poses(n, 0.05 * i) for i in range(frames)]
+        images = [renderer.render(p, i) for i, p in enumerate(poses)]
+        tracker = Tracker(TrackerConfig())
+        tracker.process(images[0], 0.0, 0)
+        assert len(tracker.spinners) == n, f"expected {n} spinners, found {len(tracker.spinners)}"
+        order = [int(np.argmin([math.hypot(a[0] - u, a[1] - v) for u, v in
+                                (camera.lab_to_px(q.centre_mm) for q in poses[0])]))
+                 for a in tracker.anchors.anchors_px or []]
+        latencies, cpu, swaps, untrusted = [], [], 0, 0
+        for rep in range(3):
+            for i, img in enumerate(images[1:], start=1):
+                k = rep * frames + i
+                start, start_cpu = time.perf_counter(), time.thread_time()
+                measurements = tracker.process(img, k / 30.0, k)
+                cpu.append(time.thread_time() - start_cpu)
+                latencies.append(time.perf_counter() - start)
+                drawn = [tuple(c) for c in camera.lab_to_px(renderer.centres_mm(poses[i], i))]
+                swaps += match_ids(measurements, [drawn[j] for j in order])
+                untrusted += sum(str(m.status) not in ("OK", "REACQUIRED") for m in measurements)
+        lat, cpu_s = np.asarray(latencies), np.asarray(cpu)
+        fps = 1.0 / cpu_s.mean()
+        centres = [(round(m.x_px), round(m.y_px)) for m in tracker.process(images[1], 1e3, 10**6)]
+        baseline = UnseededEcc(images[0], centres, tracker.spinners[0].template.geometry.half_size_px)
+        start_cpu = time.thread_time()
+        for img in images[1:]:
+            baseline.angles(img)
+        base_fps = (len(images) - 1) / (time.thread_time() - start_cpu)
+        line = (f"  {n:3d} spinners: {fps:7.1f} frames/s of CPU ({1e3 * cpu_s.mean():6.2f} ms/frame, "
+                f"{1e3 * cpu_s.mean() / n:5.2f} ms/spinner; wall p95 {1e3 * np.percentile(lat, 95):6.2f} ms)   "
+                f"baseline unseeded ECC: {base_fps:6.1f} frames/s   ratio {fps / base_fps:5.1f}x   "
+                f"id swaps {swaps}, not OK {untrusted}")
+        ok &= swaps == 0
+        if n == 2:
+            passed = fps >= 150.0
+            ok &= passed
+            line += f"   target >= 150 frames/s  {'PASS' if passed else 'FAIL'}"
+        print(line)
+    return ok
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer frames (a smoke run, not the figures)")
+    parser.add_argument("--part", choices=("all", "accuracy", "unwrap", "speed"), default="all",
+                        help="run one part only (default: all)")
+    args = parser.parse_args()
+    n = 30 if args.quick else 150
+    print("spinner_tracker benchmark (single core); method 'profile' is the default, 'baseline' the paper's")
+    results = []
+    if args.part in ("all", "accuracy"):
+        print("1. accuracy on rendered frames (theta error vs ground truth):")
+        swaps = 0
+        for label, ppm, style, rms_t, max_t in (
+            ("12 px/mm, blur 1 px, noise 5 DN, gradient + ring light", 12.0, SceneStyle(seed=1), 0.02, 0.1),
+            ("noise 20 DN", 12.0, SceneStyle(noise_dn=20.0, seed=2), 0.1, None),
+            ("blur 2.5 px", 12.0, SceneStyle(blur_px=2.5, seed=3), 0.1, None),
+            ("6 px/mm", 6.0, SceneStyle(seed=4), 0.1, None),
+        ):
+            ok, s = accuracy(label, ppm, style, n, rms_t, max_t)
+            results.append(ok)
+            swaps += s
+        print(f"2. identity swaps over all rendered accuracy runs: {swaps}   target 0  "
+              f"{'PASS' if swaps == 0 else 'FAIL'}")
+        results.append(swaps == 0)
+    if args.part in ("all", "unwrap"):
+        print("3. unwrapping:")
+        results.append(unwrap_hour())
+    if args.part in ("all", "speed"):
+        print("4. speed, 1280 x 1024 frames, one core:")
+        results.append(speed((2, 8, 32), 8 if args.quick else 20))
+    print(f"summary: {sum(results)}/{len(results)} targets met")
+    return 0 if all(results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,333 @@
+"""Phase analysis of spinner-pair records and its output files, ROS-free.
+
+A :class:`PairSeries` is one record of a pair (a session, a simulated trajectory or
+one trial of the authors' data) on a uniform time axis; :func:`analyze_pair` applies
+the conventions of :mod:`spinner_lab.phase_analysis` (phi = theta_2 - theta_1,
+one-revolution trailing mean, folding into [0, pi/3], classification);
+:func:`write_outputs` writes ``phase.csv``, ``summary.yaml`` and the plots.
+Units: seconds, radians, rad/s.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .phase_analysis import (
+    SYMMETRY_PERIOD_RAD,
+    BistableSplit,
+    PhaseClass,
+    classify,
+    fold_phase,
+    revolution_window,
+    split_bistable,
+    trailing_mean,
+)
+
+LOG = logging.getLogger(__name__)
+NOMINAL_FREE_SPEED_RAD_S = 0.19  # paper: isolated spinner at 90 Hz, 1.6 g
+DEATH_FRACTION = 0.1  # a pair is stopped below this fraction of its highest mean speed
+DEATH_WINDOW_S = 5.0  # ... averaged over the last 5 s (15 frames at 3 fps)
+PHASE_CSV_COLUMNS = (
+    "trial", "t_s", "theta_1_rad", "theta_2_rad", "omega_1_rad_s", "omega_2_rad_s",
+    "phi_rad", "phi_smooth_rad", "phi_smooth_folded_rad",
+)
+
+
+@dataclass
+class PairSeries:
+    """One record of a spinner pair, uniformly sampled.
+
+    ``phi_rad`` (T,) = theta_2 - theta_1, unwrapped; ``theta_rad`` (T, 2) when the
+    angles are known; ``omega_rad_s`` (T, 2) per-spinner speeds or (T, 1) the pair's
+    mean |speed| (None when unknown). ``free_speed_rad_s``: the spinners' free speed
+    if known (sets the smoothing window of a stopped pair).
+    """
+
+    label: str
+    t_s: np.ndarray
+    phi_rad: np.ndarray
+    theta_rad: np.ndarray | None = None
+    omega_rad_s: np.ndarray | None = None
+    free_speed_rad_s: float | None = None
+    spinner_ids: tuple[int, int] = (1, 2)
+    designs: tuple[str, str] = ("", "")
+    warnings: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.t_s = np.asarray(self.t_s, dtype=float)
+        self.phi_rad = np.asarray(self.phi_rad, dtype=float)
+        n = self.t_s.size
+        if self.t_s.ndim != 1 or self.phi_rad.shape != (n,):
+            raise ValueError(f"{self.label}: t_s {self.t_s.shape} and phi_rad {self.phi_rad.shape} must be (T,)")
+        if n < 4:
+            raise ValueError(f"{self.label}: {n} samples; a record needs at least 4")
+        for name in ("theta_rad", "omega_rad_s"):
+            value = getattr(self, name)
+            if value is not None:
+                value = np.asarray(value, dtype=float)
+                if value.ndim != 2 or value.shape[0] != n:
+                    raise ValueError(f"{self.label}: {name} has shape {value.shape}, expected ({n}, 2)")
+                setattr(self, name, value)
+        if not np.all(np.isfinite(self.phi_rad)) or not np.all(np.isfinite(self.t_s)):
+            raise ValueError(f"{self.label}: t_s and phi_rad must be finite")
+        if not np.all(np.diff(self.t_s) > 0):
+            raise ValueError(f"{self.label}: t_s must increase strictly")
+
+    @property
+    def dt_s(self) -> float:
+        return float(np.median(np.diff(self.t_s)))
+
+
+@dataclass(frozen=True)
+class PairResult:
+    """The analysis of one :class:`PairSeries`.
+
+    ``window_samples``: the one-revolution trailing-mean window; ``revolution_speed_rad_s``
+    the speed it stands for; ``mean_speed_rad_s`` NaN when the record has no speeds.
+    """
+
+    label: str
+    mode: str
+    mean_phase_rad: float
+    drift_rate_rad_s: float
+    mean_speed_rad_s: float
+    window_samples: int
+    revolution_speed_rad_s: float
+    n_samples: int
+    duration_s: float
+    phi_smooth_rad: np.ndarray
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "label": self.label,
+            "mode": self.mode,
+            "mean_phase_rad": _num(self.mean_phase_rad),
+            "drift_rate_rad_s": _num(self.drift_rate_rad_s),
+            "mean_speed_rad_s": _num(self.mean_speed_rad_s),
+            "window_samples": self.window_samples,
+            "revolution_speed_rad_s": _num(self.revolution_speed_rad_s),
+            "n_samples": self.n_samples,
+            "duration_s": _num(self.duration_s),
+        }
+
+
+def _num(x: float) -> float | None:
+    """A float for YAML (None for NaN)."""
+    return None if not math.isfinite(x) else float(x)
+
+
+def revolution_speed(series: PairSeries) -> float:
+    """Speed whose revolution sets the smoothing window.
+
+    The mean |speed| over the second half of the record; for a record without speeds,
+    or a pair stopped there (below DEATH_FRACTION of its free speed), the free speed
+    (default NOMINAL_FREE_SPEED_RAD_S).
+    """
+    free = abs(series.free_speed_rad_s) if series.free_speed_rad_s else NOMINAL_FREE_SPEED_RAD_S
+    if series.omega_rad_s is None:
+        return free
+    half = series.omega_rad_s[series.t_s.size // 2:]
+    measured = float(np.mean(np.abs(half)))
+    return measured if measured >= DEATH_FRACTION * free else free
+
+
+def analyze_pair(series: PairSeries, window_samples: int | None = None) -> PairResult:
+    """Smooth and classify one record (window: one revolution, or ``window_samples``)."""
+    t = series.t_s
+    if window_samples is None:
+        speed = revolution_speed(series)
+        window = revolution_window(t, speed)
+    else:
+        window = int(window_samples)
+        if window < 1:
+            raise ValueError(f"window_samples must be >= 1, got {window_samples!r}")
+        speed = 2.0 * math.pi / (window * series.dt_s)
+    has_speeds = series.omega_rad_s is not None
+    speeds = series.omega_rad_s if has_speeds else np.full((t.size, 1), speed)
+    cls: PhaseClass = classify(
+        t, series.phi_rad, speeds,
+        reference_speed_rad_s=None if has_speeds else speed,
+        revolution_speed_rad_s=2.0 * math.pi / (window * series.dt_s),
+        death_fraction=DEATH_FRACTION,
+        death_window_s=DEATH_WINDOW_S,
+    )
+    return PairResult(
+        label=series.label,
+        mode=cls.mode,
+        mean_phase_rad=cls.mean_phase_rad,
+        drift_rate_rad_s=cls.drift_rate_rad_s,
+        mean_speed_rad_s=cls.mean_speed_rad_s if has_speeds else math.nan,
+        window_samples=window,
+        revolution_speed_rad_s=speed,
+        n_samples=t.size,
+        duration_s=float(t[-1] - t[0]),
+        phi_smooth_rad=trailing_mean(series.phi_rad, window),
+    )
+
+
+@dataclass(frozen=True)
+class TrackingError:
+    """Tracker angle minus ground truth, per spinner, at identical stamps.
+
+    The constant offset between the tracker's and the model's angle origins (taken
+    modulo the 2 pi/3 symmetry) is removed; ``error_rad`` (K, 2) is then wrapped into
+    [-pi/3, pi/3); ``branch_slips`` counts samples whose unwrapped error is a whole
+    symmetry period (2 pi/3) or more away, i.e. lost or gained thirds of a turn.
+    """
+
+    t_s: np.ndarray
+    error_rad: np.ndarray
+    offset_rad: tuple[float, float]
+    rms_rad: tuple[float, float]
+    max_abs_rad: tuple[float, float]
+    branch_slips: tuple[int, int]
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "paired_samples": int(self.t_s.size),
+            "offset_rad": [float(x) for x in self.offset_rad],
+            "rms_rad": [float(x) for x in self.rms_rad],
+            "max_abs_rad": [float(x) for x in self.max_abs_rad],
+            "branch_slips": [int(x) for x in self.branch_slips],
+        }
+
+
+def tracking_error(t_s: np.ndarray, theta_rad: np.ndarray, truth_rad: np.ndarray) -> TrackingError:
+    """Compare tracked angles (K, 2) with ground truth (K, 2) sampled at the same instants."""
+    d = np.asarray(theta_rad, dtype=float) - np.asarray(truth_rad, dtype=float)
+    if d.ndim != 2 or d.shape[0] == 0:
+        raise ValueError(f"tracking_error: need (K, 2) angle arrays with K > 0, got {d.shape}")
+    p = SYMMETRY_PERIOD_RAD
+    offset = np.angle(np.mean(np.exp(1j * d * (2.0 * math.pi / p)), axis=0)) * (p / (2.0 * math.pi))
+    centred = d - offset
+    k = np.round(centred / p)
+    err = centred - k * p
+    return TrackingError(
+        t_s=np.asarray(t_s, dtype=float),
+        error_rad=err,
+        offset_rad=tuple(float(x) for x in offset),
+        rms_rad=tuple(float(x) for x in np.sqrt(np.mean(err**2, axis=0))),
+        max_abs_rad=tuple(float(x) for x in np.max(np.abs(err), axis=0)),
+        branch_slips=tuple(int(x) for x in np.sum(k != np.median(k, axis=0), axis=0)),
+    )
+
+
+@dataclass(frozen=True)
+class AnalysisResult:
+    """What :func:`spinner_lab.session_analysis.analyze_session` found and wrote.
+
+    ``pairs``: one result per record (one for a session or a simulated trajectory, one
+    per trial of the authors' data); ``bistable``: the two-group split of their mean
+    phases when there are several records; ``truth``/``tracking``: the ground-truth
+    pair and the tracker-vs-truth error of a simulated session.
+    """
+
+    source: str
+    kind: str
+    pairs: tuple[PairResult, ...]
+    bistable: BistableSplit | None = None
+    truth: PairResult | None = None
+    tracking: TrackingError | None = None
+    files: tuple[Path, ...] = ()
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def mode(self) -> str:
+        """The mode of a single record; 'bistable' / the common mode for several."""
+        if len(self.pairs) == 1:
+            return self.pairs[0].mode
+        if self.bistable is not None and self.bistable.bistable:
+            return "bistable"
+        modes = {p.mode for p in self.pairs}
+        return modes.pop() if len(modes) == 1 else "mixed"
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"source": self.source, "kind": self.kind, "mode": self.mode}
+        if self.bistable is not None:
+            b = self.bistable
+            out["bistable"] = {
+                "bistable": b.bistable, "low_mean_rad": b.low_mean_rad, "high_mean_rad": b.high_mean_rad,
+                "low_members": list(b.low_members), "high_members": list(b.high_members),
+            }
+        out["pairs"] = [p.summary() for p in self.pairs]
+        if self.truth is not None:
+            out["ground_truth"] = self.truth.summary()
+        if self.tracking is not None:
+            out["tracking_error"] = self.tracking.summary()
+        out["files"] = [p.name for p in self.files]
+        out["warnings"] = list(self.warnings)
+        return out
+
+
+def bistable_split(results: list[PairResult]) -> BistableSplit | None:
+    """Two-group split of the locked records' mean phases (None for fewer than two)."""
+    phases = [r.mean_phase_rad for r in results if math.isfinite(r.mean_phase_rad)]
+    return split_bistable(np.array(phases)) if len(phases) >= 2 else None
+
+
+def write_phase_csv(path: Path, series: list[PairSeries], results: list[PairResult]) -> None:
+    """Long-format CSV (columns PHASE_CSV_COLUMNS, NaN where unknown), full precision."""
+    blocks = []
+    for k, (s, r) in enumerate(zip(series, results, strict=True)):
+        n = s.t_s.size
+        theta = s.theta_rad if s.theta_rad is not None else np.full((n, 2), np.nan)
+        omega = s.omega_rad_s if s.omega_rad_s is not None and s.omega_rad_s.shape[1] == 2 else np.full((n, 2), np.nan)
+        blocks.append(np.column_stack([
+            np.full(n, k), s.t_s, theta, omega, s.phi_rad, r.phi_smooth_rad, fold_phase(r.phi_smooth_rad),
+        ]))
+    table = np.vstack(blocks)
+    fmt = ["%d"] + ["%.17g"] * (len(PHASE_CSV_COLUMNS) - 1)
+    np.savetxt(path, table, delimiter=",", header=",".join(PHASE_CSV_COLUMNS), comments="", fmt=fmt)
+
+
+def write_outputs(
+    out_dir: Path,
+    source: str,
+    kind: str,
+    series: list[PairSeries],
+    results: list[PairResult],
+    *,
+    truth: PairResult | None = None,
+    tracking: TrackingError | None = None,
+    warnings: list[str] | None = None,
+    plots: bool = True,
+) -> AnalysisResult:
+    """Write phase.csv, the plots (unless ``plots`` is False) and summary.yaml into ``out_dir``.
+
+    Returns the result; its warnings are also logged.
+    """
+    if plots:  # matplotlib is imported only when plotting
+        from .analysis_plots import plot_phase_difference, plot_speeds_and_phase, plot_tracking_error
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = [out_dir / "phase.csv"]
+    write_phase_csv(files[0], series, results)
+    if plots:
+        files.append(plot_phase_difference(out_dir / "phase_difference.png", series, results))
+    if plots and any(s.omega_rad_s is not None and s.omega_rad_s.shape[1] == 2 for s in series):
+        files.append(plot_speeds_and_phase(out_dir / "speeds_and_phase.png", series, results))
+    if tracking is not None:
+        err_path = out_dir / "tracking_error.csv"
+        np.savetxt(err_path, np.column_stack([tracking.t_s, tracking.error_rad]), delimiter=",",
+                   header="t_s,error_1_rad,error_2_rad", comments="", fmt="%.17g")
+        files.append(err_path)
+        if plots:
+            files.append(plot_tracking_error(out_dir / "tracking_error.png", tracking))
+    all_warnings = list(warnings or [])
+    for s in series:
+        all_warnings.extend(w for w in s.warnings if w not in all_warnings)
+    result = AnalysisResult(
+        source=source, kind=kind, pairs=tuple(results), bistable=bistable_split(results),
+        truth=truth, tracking=tracking, files=(*files, out_dir / "summary.yaml"), warnings=tuple(all_warnings),
+    )
+    (out_dir / "summary.yaml").write_text(yaml.safe_dump(result.summary(), sort_keys=False))
+    for w in all_warnings:
+        LOG.warning("%s", w)
+    return result

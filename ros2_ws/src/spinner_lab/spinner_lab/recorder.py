@@ -1,0 +1,223 @@
+"""Recorder node: every (selected) topic, raw CDR, into a rosbag2-compatible session.
+
+Thin: subscriptions and diagnostics here; storage in :mod:`spinner_lab.session`.
+Topics are discovered by polling the graph; each subscription's QoS is adapted to
+its publishers as rosbag2 does. log_time = receive time (node clock time with
+use_sim_time), publish_time = the source timestamp. Drops (queue full, DDS
+message-lost events) are counted, published on ``diagnostics`` at 1 Hz and stored
+in metadata.yaml ``custom_data``. Stops cleanly on SIGINT/SIGTERM; stops with a
+clear error (exit code 1) when writing fails, leaving a recoverable file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from spinner_lab import __version__
+from spinner_lab.ros_qos import from_rclpy, to_rclpy
+from spinner_lab.session import RUN_RECORD, QueuedWriter, SessionWriter, TopicInfo, adapt_subscription_qos
+from spinner_lab.session.schema import message_definition, type_hash
+from spinner_lab.session_options import add_recorder_arguments
+
+NODE_NAME = "recorder"
+
+
+def message_class(type_name: str) -> type:
+    """The Python message class of ``pkg/msg/Type`` (ImportError/AttributeError if not built)."""
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def compile_excludes(patterns: list[str]) -> list[re.Pattern]:
+    """The --exclude regular expressions (empty ones ignored); ValueError naming a bad one."""
+    compiled = []
+    for pattern in patterns:
+        if not pattern:
+            continue
+        try:
+            compiled.append(re.compile(pattern))
+        except re.error as exc:
+            raise ValueError(f"--exclude: {pattern!r} is not a regular expression ({exc})") from exc
+    return compiled
+
+
+class RecorderNode(Node):
+    """Subscribes to the selected topics and hands raw messages to a QueuedWriter."""
+
+    def __init__(self, writer: QueuedWriter, topics: list[str], exclude: list[str], depth: int,
+                 discovery_period_s: float) -> None:
+        super().__init__(NODE_NAME)
+        self._writer = writer
+        # ROS parameters (e.g. from a --params-file) override the command-line lists when set
+        topics = self._string_list_parameter("topics", topics)
+        exclude = self._string_list_parameter("exclude", exclude)
+        self._wanted = {self._absolute(t) for t in topics if t}
+        self._exclude = compile_excludes(exclude)
+        self._depth = depth
+        self._recorded: dict[str, object] = {}
+        self._skipped: set[str] = set()
+        self._use_sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.create_timer(discovery_period_s, self._discover)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._discover()
+
+    def _string_list_parameter(self, name: str, default: list[str]) -> list[str]:
+        value = self.declare_parameter(name, list(default) if default else Parameter.Type.STRING_ARRAY).value
+        return list(value or [])
+
+    def _absolute(self, topic: str) -> str:
+        return topic if topic.startswith("/") else self.resolve_topic_name(topic)
+
+    def _wants(self, topic: str) -> bool:
+        if self._wanted:
+            return topic in self._wanted
+        return not any(e.search(topic) for e in self._exclude)
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recorded or topic in self._skipped or not self._wants(topic):
+                continue
+            if len(types) != 1:
+                self._skip(topic, f"it has several types {types}")
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue  # wait for a publisher: its QoS decides ours
+            self._subscribe(topic, types[0], publishers)
+
+    def _skip(self, topic: str, reason: str) -> None:
+        self._skipped.add(topic)
+        self.get_logger().warning(f"not recording {topic}: {reason}")
+
+    def _subscribe(self, topic: str, type_name: str, publishers: list) -> None:
+        try:
+            msg_type = message_class(type_name)
+            schema = message_definition(type_name)
+        except (ImportError, AttributeError, FileNotFoundError, ValueError) as exc:
+            self._skip(topic, f"type {type_name} is not available here ({exc})")
+            return
+        offered = [from_rclpy(p.qos_profile) for p in publishers]
+        hashes = {str(p.topic_type_hash) for p in publishers} - {"", "None"}
+        info = TopicInfo(name=topic, type=type_name, offered_qos_profiles=tuple(offered),
+                         type_description_hash=sorted(hashes)[0] if hashes else type_hash(type_name))
+        self._writer.add_topic(info, schema)
+        qos = to_rclpy(adapt_subscription_qos(offered, self._depth))
+
+        def on_message(data: bytes, msg_info: dict) -> None:
+            log_ns = self.get_clock().now().nanoseconds if self._use_sim_time else msg_info["received_timestamp"]
+            self._writer.submit(topic, data, log_ns, msg_info["source_timestamp"])
+
+        def on_lost(status) -> None:
+            self._writer.count_drop(topic, int(status.total_count_change))
+
+        self._recorded[topic] = self.create_subscription(
+            msg_type, topic, on_message, qos, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost),
+        )
+        self.get_logger().info(f"recording {topic} [{type_name}] {qos.reliability.name}/{qos.durability.name}")
+
+    def _publish_diagnostics(self) -> None:
+        stats = self._writer.stats()
+        n_dropped = sum(stats.dropped.values())
+        status = DiagnosticStatus(name=f"{self.get_name()}: recording", hardware_id=str(self._writer.writer.bag_dir))
+        if stats.error:
+            status.level, status.message = DiagnosticStatus.ERROR, stats.error
+        elif n_dropped:
+            status.level, status.message = DiagnosticStatus.WARN, f"{n_dropped} messages dropped"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "recording"
+        values = {"topics": len(self._recorded), "messages_written": stats.messages_written,
+                  "bytes_written": stats.bytes_written, "queued_bytes": stats.queued_bytes,
+                  "dropped_messages": n_dropped}
+        values.update({f"dropped{t}": n for t, n in sorted(stats.dropped.items())})
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+
+def run_recorder(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
+    """Record until the duration ends, a signal arrives, or writing fails; returns the exit code."""
+    compile_excludes(args.exclude)
+    run_description = ""
+    if args.run_description is not None:
+        try:
+            run_description = args.run_description.read_text(encoding="utf-8")
+            yaml.safe_load(run_description)
+        except (OSError, yaml.YAMLError) as exc:
+            raise ValueError(f"--run-description {args.run_description}: not a readable YAML file ({exc})") from exc
+    session = SessionWriter(
+        args.out,
+        max_file_size_bytes=int(args.max_file_size_mb * 2**20),
+        max_file_duration_s=args.max_file_duration_s,
+        flush_interval_s=args.flush_interval_s,
+        compression=args.compression,
+    )
+    parameters = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()
+                  if isinstance(v, str | int | float | list | Path | type(None)) and k != "verb"}
+    session.add_session_record(RUN_RECORD, {
+        "run_description": run_description,
+        "software_version": f"spinner_lab {__version__}",
+        "recorder_parameters": yaml.safe_dump(parameters, sort_keys=True),
+        "command_line": " ".join(sys.argv),
+    })
+    writer = QueuedWriter(session, max_queue_bytes=int(args.max_queue_mb * 2**20))
+    ros_args = list(ros_args or ["recorder"])
+    if args.use_sim_time:
+        ros_args += ["--ros-args", "-p", "use_sim_time:=true"]
+    rclpy.init(args=ros_args)
+    node = None
+    try:
+        node = RecorderNode(writer, args.topics, args.exclude, args.depth, args.discovery_period_s)
+        node.get_logger().info(f"recording to {args.out}")
+        deadline = time.monotonic() + args.duration_s if args.duration_s > 0 else float("inf")
+        while rclpy.ok() and not writer.error and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        stats = writer.close()
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    if stats.error:
+        print(f"recorder: error: {stats.error}; recording stopped. "
+              f"`spinner-lab recover {args.out}` keeps what was written", file=sys.stderr)
+        return 1
+    print(f"recorder: {stats.messages_written} messages ({stats.bytes_written / 2**20:.1f} MiB), "
+          f"{sum(stats.dropped.values())} dropped, in {args.out}", file=sys.stderr)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console script ``recorder``: options as ``spinner-lab record``, then ``--ros-args ...``."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+    own = argv[: len(argv) - len(ros_args)]
+    parser = argparse.ArgumentParser(prog="recorder", description=__doc__.splitlines()[0])
+    add_recorder_arguments(parser)
+    args = parser.parse_args(own)
+    try:
+        return run_recorder(args, ["recorder", *ros_args])
+    except (ValueError, FileExistsError) as exc:
+        print(f"recorder: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,182 @@
+"""Interrupted and damaged sessions: what survives, what recover makes of it, full disks."""
+
+from __future__ import annotations
+
+import argparse
+import errno
+import time
+
+import pytest
+from rosbags.rosbag2 import Reader as RosbagsReader
+from session_fixtures import STRING, string_cdr, topic, write_session
+from spinner_lab.cli import CliError
+from spinner_lab.session import QueuedWriter, SessionReader, SessionWriter, recover, session_info
+from spinner_lab.session_cli import InfoVerb, RecoverVerb
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def _record_unfinished(bag, n_flushed: int, n_unflushed: int):
+    """A session whose writer was 'killed': flushed messages on disk, the rest only in memory."""
+    clock = FakeClock()
+    w = SessionWriter(bag, flush_interval_s=0.5, clock=clock, custom_data={"operator": "ada"})
+    w.add_topic(topic("/chatter", STRING))
+    for i in range(n_flushed):
+        clock.t += 0.1
+        w.write("/chatter", string_cdr(f"m{i}"), 1000 + i, 999 + i)
+    clock.t += 1.0
+    w.maybe_flush()
+    for i in range(n_flushed, n_flushed + n_unflushed):
+        w.write("/chatter", string_cdr(f"m{i}"), 1000 + i, 999 + i)
+    return w  # never closed: like SIGKILL, only flushed bytes reach the file
+
+
+def test_a_killed_writer_leaves_every_flushed_message_readable(tmp_path):
+    bag = tmp_path / "killed"
+    _record_unfinished(bag, 25, 7)
+    warnings = []
+    reader = SessionReader(bag, on_warning=warnings.append)
+    got = [m.data for m in reader.messages()]
+    assert got == [string_cdr(f"m{i}") for i in range(25)]
+    assert any("no metadata.yaml" in w for w in warnings)
+    assert any("truncated" in w for w in warnings)
+
+
+def test_truncated_file_yields_each_complete_chunk_then_warns(tmp_path):
+    bag = tmp_path / "t"
+    write_session(bag, n=40, chunk_size_bytes=2048)
+    path = bag / "t_0.mcap"
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    reader = SessionReader(path)
+    got = list(reader.messages())
+    assert 0 < len(got) < 120
+    assert any("truncated" in w for w in reader.warnings)
+
+
+def test_corrupt_chunk_is_skipped_and_the_rest_is_read(tmp_path):
+    bag = tmp_path / "c"
+    written = write_session(bag, n=40, chunk_size_bytes=2048, compression="none")
+    path = bag / "c_0.mcap"
+    data = bytearray(path.read_bytes())
+    marker = string_cdr("m20")
+    pos = data.find(marker)
+    data[pos + len(marker) - 2] ^= 0xFF  # flip a byte inside one chunk's data
+    path.write_bytes(bytes(data))
+    reader = SessionReader(path)
+    got = [(m.topic, m.data) for m in reader.messages()]
+    assert any("corrupt chunk" in w for w in reader.warnings)
+    assert ("/chatter", marker) not in got
+    assert len(written) - 60 < len(got) < len(written)
+    assert got[-1] == (written[-1][0], written[-1][1])
+
+
+def test_recover_makes_a_killed_session_valid_for_rosbags(tmp_path):
+    bag = tmp_path / "killed"
+    _record_unfinished(bag, 25, 7)
+    result = recover(bag)
+    assert result.rewritten == ["killed_0.mcap"]
+    assert (bag / "metadata.yaml").exists() and (bag / "killed_0.mcap.damaged").exists()
+    with RosbagsReader(bag) as reader:
+        got = [bytes(raw) for _, _, raw in reader.messages()]
+    assert got == [string_cdr(f"m{i}") for i in range(25)]
+    assert result.metadata.custom_data["operator"] == "ada"
+    assert SessionReader(bag).complete
+
+
+def test_recover_leaves_intact_sessions_as_they_are(tmp_path):
+    bag = tmp_path / "ok"
+    write_session(bag, n=5)
+    before = (bag / "ok_0.mcap").read_bytes()
+    (bag / "metadata.yaml").unlink()
+    result = recover(bag)
+    assert result.rewritten == []
+    assert (bag / "ok_0.mcap").read_bytes() == before
+    assert result.metadata.message_count == 15
+
+
+class DiskFullAfter:
+    """A real file that fails with ENOSPC once ``limit`` bytes are written."""
+
+    def __init__(self, path, limit: int) -> None:
+        self._f = open(path, "wb")
+        self._left = limit
+
+    def write(self, b) -> int:
+        if len(b) > self._left:
+            self._f.write(bytes(b[: self._left]))
+            self._f.flush()
+            self._left = 0
+            raise OSError(errno.ENOSPC, "No space left on device")
+        self._left -= len(b)
+        return self._f.write(b)
+
+    def tell(self) -> int:
+        return self._f.tell()
+
+    def flush(self) -> None:
+        self._f.flush()
+
+    def close(self) -> None:
+        self._f.close()
+
+
+def test_full_disk_stops_the_writer_with_a_clear_error_and_a_recoverable_file(tmp_path):
+    bag = tmp_path / "full"
+    session = SessionWriter(bag, flush_interval_s=0.05, chunk_size_bytes=1024,
+                            opener=lambda p: DiskFullAfter(p, 20_000))
+    q = QueuedWriter(session)
+    q.add_topic(topic("/chatter", STRING))
+    accepted = 0
+    for i in range(3000):
+        accepted += q.submit("/chatter", string_cdr(f"message number {i}" * 4), 1000 + i, 1000 + i)
+        if i % 100 == 0:
+            time.sleep(0.01)
+    stats = q.close()
+    assert "No space left on device" in stats.error
+    assert sum(stats.dropped.values()) > 0 and accepted < 3000
+    assert not (bag / "metadata.yaml").exists()
+    result = recover(bag)
+    assert 0 < result.metadata.message_count <= accepted
+
+
+def test_queued_writer_counts_a_drop_when_the_queue_is_full(tmp_path):
+    q = QueuedWriter(SessionWriter(tmp_path / "q"), max_queue_bytes=100)
+    q.add_topic(topic("/chatter", STRING))
+    assert not q.submit("/chatter", b"\0" * 200, 1, 1)
+    assert q.submit("/chatter", string_cdr("ok"), 2, 2)
+    stats = q.close()
+    assert stats.dropped == {"/chatter": 1} and stats.messages_written == 1
+    meta = SessionReader(tmp_path / "q").bag_metadata
+    assert meta.custom_data["spinner_lab.dropped_messages"] == "1"
+
+
+def test_info_verb_reports_a_truncated_session_and_what_it_holds(tmp_path, capsys):
+    bag = tmp_path / "killed"
+    _record_unfinished(bag, 10, 3)
+    parser = argparse.ArgumentParser()
+    InfoVerb().add_arguments(parser)
+    assert InfoVerb().main(parser.parse_args([str(bag)])) == 0
+    out = capsys.readouterr().out
+    assert "/chatter" in out and "count=10" in out and "INCOMPLETE" in out and "WARNING" in out
+
+
+def test_info_and_recover_verbs_refuse_a_missing_session_clearly(tmp_path):
+    for verb in (InfoVerb(), RecoverVerb()):
+        parser = argparse.ArgumentParser()
+        verb.add_arguments(parser)
+        with pytest.raises(CliError, match="nope"):
+            verb.main(parser.parse_args([str(tmp_path / "nope")]))
+
+
+def test_info_reads_a_non_mcap_file_with_a_clear_warning(tmp_path):
+    bad = tmp_path / "junk.mcap"
+    bad.write_bytes(b"this is not an mcap file at all")
+    info = session_info(bad)
+    assert info.message_count == 0 and any("not an MCAP file" in w for w in info.warnings)

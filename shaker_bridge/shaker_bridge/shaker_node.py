@@ -1,0 +1,250 @@
+"""shaker_bridge node: the bath acceleration controller on ROS.
+
+Publishes ``shaker/state`` (ShakerState, every control update: 20 Hz with the
+default 0.05 s blocks), ``shaker/accel`` (AccelBlock, raw calibrated samples in
+0.1 s batches) and ``diagnostics`` (1 Hz); services ``shaker/set_drive``
+(SetDrive, validated: refused with the reason), ``shaker/stop`` and
+``shaker/reset_fault`` (std_srvs/Trigger); subscribes ``shaker/heartbeat``
+(std_msgs/Empty): with ``heartbeat_timeout_s`` > 0 the drive is cut when neither a
+heartbeat nor a command arrives in time (loss of the ROS side).
+
+Timing: the ``sim`` backend is stepped by a timer on the node clock, so with
+``use_sim_time`` it runs on the simulated clock, as fast as that goes. A hardware
+backend is stepped by its own thread, paced by the DAQ's sample clock; if the
+process dies, the DAQ halts on underflow (no regeneration) and the output idles at
+zero volts. All control logic is in :mod:`shaker_bridge.controller`.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from spinner_lab.node_utils import (
+    DIAG_ERROR,
+    DIAG_OK,
+    DIAG_WARN,
+    ParamSpec,
+    declare_parameters,
+    diagnostic_status,
+    run_node,
+)
+from std_msgs.msg import Empty, Header
+from std_srvs.srv import Trigger
+
+from spinner_interfaces.msg import AccelBlock
+from spinner_interfaces.msg import ShakerState as ShakerStateMsg
+from spinner_interfaces.srv import SetDrive
+
+from .backends import make_backend
+from .cli import parse_injection
+from .config import build_config
+from .controller import ShakerController, StatusRecord
+from .faults import FaultCode
+from .safety import DEFAULT_TABLE
+from .states import ShakerState
+
+STATE_CODES = {
+    ShakerState.IDLE: ShakerStateMsg.STATE_IDLE,
+    ShakerState.RAMPING: ShakerStateMsg.STATE_RAMPING,
+    ShakerState.HOLDING: ShakerStateMsg.STATE_HOLDING,
+    ShakerState.STOPPING: ShakerStateMsg.STATE_STOPPING,
+    ShakerState.FAULT: ShakerStateMsg.STATE_FAULT,
+}
+
+PARAMS = [
+    ParamSpec("backend", "sim", "DAQ backend: sim (simulated plant) or nidaqmx (the rig)", read_only=True),
+    ParamSpec("frequency_hz", 90.0, "drive frequency at start-up, Hz", 10.0, 500.0),
+    ParamSpec("gamma_g", 1.6, "peak acceleration set point at start-up, g", 0.0, 5.0),
+    ParamSpec("ramp_g_s", 0.2, "set-point ramp rate, g/s", 0.001, 5.0),
+    ParamSpec("autostart", False, "ramp to gamma_g at start-up (else wait for shaker/set_drive)"),
+    ParamSpec("ceiling_g", 3.0, "user ceiling on the acceleration, g (the Faraday margin may be lower)", 0.0, 10.0),
+    ParamSpec("margin", 0.85, "fraction of the Faraday threshold the ceiling stays below", 0.1, 1.0),
+    ParamSpec("faraday_table_file", "", "CSV of the fluid's Faraday threshold by frequency ('' = shipped)"),
+    ParamSpec("drive_map_file", "", "CSV drive-per-g map from a commissioning sweep ('' = sim default)"),
+    ParamSpec("calibration_v_per_g", [0.0, 0.0], "signed sensitivities of the two accelerometers, V/g "
+              "(zeros: the sim's commissioned values; required on hardware)"),
+    ParamSpec("heartbeat_timeout_s", 0.0, "cut the drive when no heartbeat or command for this long, s (0 = off)",
+              0.0, 3600.0),
+    ParamSpec("block_s", 0.05, "control block length, s (one update per block)", 0.01, 1.0),
+    ParamSpec("sample_rate_hz", 10000.0, "DAQ sample rate, Hz", 1000.0, 200000.0),
+    ParamSpec("accel_batch_s", 0.1, "length of each shaker/accel message, s", 0.01, 2.0),
+    ParamSpec("seed", 0, "seed of the simulated plant", 0, 2**31 - 1),
+    ParamSpec("device", "Dev1", "NI-DAQmx device name (nidaqmx backend)"),
+    ParamSpec("inject", [""], "sim fault injections NAME@SECONDS[:key=value,...], e.g. accel_loss@30"),
+    ParamSpec("frame_id", "shaker", "frame_id of published messages"),
+]
+
+
+def state_message(rec: StatusRecord, header: Header, ceiling_g: float, backend: str) -> ShakerStateMsg:
+    """ShakerState from one controller update."""
+    msg = ShakerStateMsg(header=header, state=STATE_CODES[rec.state], frequency_hz=rec.frequency_hz,
+                         gamma_set_g=rec.gamma_set_g, gamma_target_g=rec.gamma_target_g,
+                         gamma_meas_g=rec.gamma_meas_g, gamma_ceiling_g=ceiling_g, rocking=rec.rocking,
+                         drive_amplitude=rec.drive_v, drive_unit="V", measurement_valid=bool(rec.estimate_valid),
+                         fault="" if rec.fault == FaultCode.NONE else rec.fault.value.lower(),
+                         fault_reason=rec.fault_reason, warnings=[w.value.lower() for w in rec.warnings],
+                         backend=backend)
+    msg.sensor_gamma_g = [c.gamma_g for c in rec.channels]
+    msg.sensor_phase_rad = [c.phase_rad for c in rec.channels]
+    msg.sensor_thd = [c.thd for c in rec.channels]
+    ratios = [c.subharmonic_ratio for c in rec.channels if math.isfinite(c.subharmonic_ratio)]
+    msg.faraday_subharmonic_g = float(np.mean(ratios) * rec.gamma_meas_g) if ratios else math.nan
+    return msg
+
+
+class ShakerNode(Node):
+    """Thin ROS wrapper around ShakerController and a backend."""
+
+    def __init__(self) -> None:
+        super().__init__("shaker_bridge")
+        v = self.v = declare_parameters(self, PARAMS)
+        kwargs: dict[str, Any] = {"block_s": v["block_s"], "sample_rate_hz": v["sample_rate_hz"]}
+        if v["backend"] == "sim":
+            kwargs["seed"] = v["seed"]
+        elif v["backend"] == "nidaqmx":
+            kwargs["device"] = v["device"]
+        self.backend = make_backend(v["backend"], **kwargs)
+        calib = tuple(v["calibration_v_per_g"])
+        self.controller = ShakerController(self.backend, build_config(
+            self.backend, calibration_v_per_g=None if calib == (0.0, 0.0) else calib,
+            drive_map_path=v["drive_map_file"] or None, faraday_table_path=v["faraday_table_file"] or DEFAULT_TABLE,
+            ceiling_g=v["ceiling_g"], margin=v["margin"], ramp_g_s=v["ramp_g_s"],
+            heartbeat_timeout_s=v["heartbeat_timeout_s"] or None))
+        for text in filter(None, v["inject"]):
+            if v["backend"] != "sim":
+                raise ValueError("inject is only for the sim backend")
+            name, at_s, params = parse_injection(text)
+            self.backend.inject(name, at_s, **params)
+        self.pub_state = self.create_publisher(ShakerStateMsg, "shaker/state", 10)
+        self.pub_accel = self.create_publisher(AccelBlock, "shaker/accel", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.create_service(SetDrive, "shaker/set_drive", self.on_set_drive)
+        self.create_service(Trigger, "shaker/stop", self.on_stop)
+        self.create_service(Trigger, "shaker/reset_fault", self.on_reset_fault)
+        self.create_subscription(Empty, "shaker/heartbeat", lambda _msg: self.controller.heartbeat(), 10)
+        self._lock = threading.Lock()
+        self._accel: list[np.ndarray] = []
+        self._drive: list[np.ndarray] = []
+        self._accel_start: tuple[int, Header] | None = None
+        self.last: StatusRecord | None = None
+        self.updates = 0
+        self.controller.start()
+        if v["autostart"] and v["gamma_g"] > 0:
+            ok, reason = self.controller.set_drive(v["frequency_hz"], v["gamma_g"], v["ramp_g_s"])
+            if not ok:
+                raise ValueError(f"start-up set point refused: {reason}")
+        self._stop = threading.Event()
+        if v["backend"] == "sim":
+            self.create_timer(v["block_s"], self.step)
+        else:
+            self._thread = threading.Thread(target=self._hardware_loop, daemon=True)
+            self._thread.start()
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.get_logger().info(f"backend {v['backend']}, ceiling at {v['frequency_hz']} Hz: "
+                               f"{self.controller.config.ceiling.gamma_max_g(v['frequency_hz']):.3f} g")
+
+    # --- commands --------------------------------------------------------------------------
+    def on_set_drive(self, req: SetDrive.Request, resp: SetDrive.Response) -> SetDrive.Response:
+        with self._lock:
+            ramp = None  # the configured rate, unless a ramp time is asked for
+            if req.ramp_time_s > 0 and math.isfinite(req.ramp_time_s) and math.isfinite(req.gamma_g):
+                now_g = self.last.gamma_set_g if self.last is not None and math.isfinite(self.last.gamma_set_g) else 0.0
+                ramp = abs(req.gamma_g - now_g) / req.ramp_time_s or None
+            ok, reason = self.controller.set_drive(req.frequency_hz, req.gamma_g, ramp)
+            self.controller.heartbeat()
+            f = req.frequency_hz if math.isfinite(req.frequency_hz) and req.frequency_hz > 0 else math.nan
+            resp.gamma_ceiling_g = float(self.controller.config.ceiling.gamma_max_g(f)) if f == f else math.nan
+        resp.accepted, resp.reason = bool(ok), reason
+        (self.get_logger().info if ok else self.get_logger().warn)(f"set_drive: {reason}")
+        return resp
+
+    def on_stop(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        with self._lock:
+            resp.success, resp.message = self.controller.stop()
+        return resp
+
+    def on_reset_fault(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        with self._lock:
+            resp.success, resp.message = self.controller.reset_fault()
+        return resp
+
+    # --- the control loop ------------------------------------------------------------------
+    def step(self) -> None:
+        """One control update: process a block, publish state and (batched) raw samples."""
+        with self._lock:
+            rec = self.controller.step()
+            blk = self.controller.last_block
+            g = self.controller.config.calibration.to_g(blk.samples_v) if blk is not None else None
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.v["frame_id"])
+        ceiling = self.controller.config.ceiling.gamma_max_g(rec.frequency_hz) if rec.frequency_hz > 0 else math.nan
+        self.pub_state.publish(state_message(rec, header, float(ceiling), self.v["backend"]))
+        self.last, self.updates = rec, self.updates + 1
+        if g is not None:
+            self._batch_accel(blk.start_sample, g, blk, header, rec.frequency_hz)
+
+    def _batch_accel(self, start: int, g: np.ndarray, blk, header: Header, f_hz: float) -> None:
+        if self._accel_start is None:
+            self._accel_start = (start, header)
+        self._accel.append(g)
+        if blk.truth is not None and "drive_v" in blk.truth:
+            self._drive.append(np.asarray(blk.truth["drive_v"]))
+        n = sum(a.shape[1] for a in self._accel)
+        if n < self.v["accel_batch_s"] * self.backend.sample_rate_hz - 0.5:
+            return
+        first, first_header = self._accel_start
+        samples = np.concatenate(self._accel, axis=1)
+        msg = AccelBlock(header=first_header, sample_rate_hz=float(self.backend.sample_rate_hz),
+                         first_sample_index=int(first), channel_count=samples.shape[0],
+                         channel_names=[f"accel_{i}" for i in range(samples.shape[0])], frequency_hz=float(f_hz),
+                         clipped=bool(self.last is not None and self.last.fault == FaultCode.ADC_CLIP))
+        msg.samples_g = samples.T.astype(np.float32).ravel().tolist()
+        if len(self._drive) == len(self._accel):
+            msg.drive = np.concatenate(self._drive).astype(np.float32).tolist()
+        self.pub_accel.publish(msg)
+        self._accel, self._drive, self._accel_start = [], [], None
+
+    def _hardware_loop(self) -> None:
+        while not self._stop.is_set():
+            self.step()
+
+    def publish_diagnostics(self) -> None:
+        rec = self.last
+        if rec is None:
+            return
+        if rec.state == ShakerState.FAULT:
+            level, text = DIAG_ERROR, f"FAULT {rec.fault.value}: {rec.fault_reason}"
+        elif rec.warnings:
+            level, text = DIAG_WARN, ", ".join(w.value for w in rec.warnings)
+        else:
+            level, text = DIAG_OK, rec.state.value
+        values = {"state": rec.state.value, "frequency_hz": rec.frequency_hz, "gamma_set_g": rec.gamma_set_g,
+                  "gamma_meas_g": rec.gamma_meas_g, "drive_v": rec.drive_v, "rocking": rec.rocking,
+                  "updates": self.updates, "backend": self.v["backend"]}
+        arr = DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()))
+        arr.status.append(diagnostic_status(f"{self.get_name()}: shaker", self.v["backend"], level, text, values))
+        self.pub_diag.publish(arr)
+
+    def close(self) -> None:
+        """Taper the drive to zero and release the DAQ (also on Ctrl-C / SIGTERM)."""
+        self._stop.set()
+        with self._lock:
+            try:
+                self.controller.abort("node shutting down")
+                for _ in range(2 + self.backend.latency_blocks):
+                    self.controller.step()
+            finally:
+                self.backend.close()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``shaker_node`` (``ros2 run shaker_bridge shaker_node``)."""
+    raise SystemExit(run_node(ShakerNode, "shaker_bridge", args))
+
+
+if __name__ == "__main__":
+    main()

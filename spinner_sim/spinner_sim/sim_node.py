@@ -1,0 +1,264 @@
+"""spinner_sim node: the simulated rig, publishing exactly what the hardware publishes.
+
+Topics (relative names): publishes ``camera/image_raw`` (sensor_msgs/Image mono8),
+``camera/image_raw/compressed`` (PNG, optional), ``camera/camera_info`` (camera
+mode), ``spinners/state`` (model mode), ``sim/ground_truth``, ``diagnostics`` and,
+when faster than real time, ``clock``; subscribes ``shaker/state``; service
+``sim/reset``. All model and rendering logic is in :mod:`spinner_sim.rig` and
+:mod:`spinner_sim.render`; this module only translates to and from ROS.
+
+Time: simulated time starts at the wall-clock time the node started (so recordings
+carry real dates) and advances ``real_time_factor`` times as fast as the wall
+clock. A rendered frame, its camera_info and its ground truth share one stamp:
+the exposure time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+from spinner_lab.image_msgs import mono8_to_image, mono8_to_png
+from spinner_lab.node_utils import (
+    DIAG_OK,
+    DIAG_WARN,
+    ParameterGuard,
+    ParamSpec,
+    declare_parameters,
+    diagnostic_status,
+    ns_to_stamp,
+    run_node,
+)
+from std_msgs.msg import Header
+
+from spinner_interfaces.msg import ShakerState, SpinnerState, SpinnerStateArray
+from spinner_interfaces.srv import ResetSim
+
+from .params import Drive, SimParams, Spinner
+from .render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose
+from .rig import DriveAssumption, SimRig
+
+PARAMS = [
+    ParamSpec("output_mode", "camera", "camera: render frames for the tracker; model: publish spinners/state"),
+    ParamSpec("designs", ["main", "main"], "design of each spinner (main, phase_lock, phase_drift)"),
+    ParamSpec("chiralities", [1, 1], "chirality of each spinner, +1 or -1"),
+    ParamSpec("positions_x_mm", [-14.0, 14.0], "lab x of each centre, mm (right)"),
+    ParamSpec("positions_y_mm", [0.0, 0.0], "lab y of each centre, mm (up)"),
+    ParamSpec("free_speeds_rad_s", [0.19, 0.19], "free speed of each spinner at gamma_ref_g, rad/s (CCW > 0)"),
+    ParamSpec("theta0_rad", [0.0, 0.8], "initial angle of each spinner, rad"),
+    ParamSpec("frequency_hz", 90.0, "own drive frequency (used until a shaker/state arrives), Hz", 1.0, 1000.0),
+    ParamSpec("gamma_g", 1.6, "own drive peak acceleration (until a shaker/state arrives), g", 0.0, 10.0),
+    ParamSpec("follow_shaker", True, "take frequency and acceleration from shaker/state"),
+    ParamSpec("gamma_ref_g", 1.6, "acceleration at which free_speeds_rad_s hold, g", 0.01, 10.0),
+    ParamSpec("free_speed_exponent", 2.0, "free speed ~ (gamma/gamma_ref)^exponent (assumption)", 0.0, 6.0),
+    ParamSpec("real_time_factor", 1.0, "simulated seconds per wall second", 0.01, 1000.0),
+    ParamSpec("publish_clock", False, "publish the simulated time on clock (for use_sim_time graphs)"),
+    ParamSpec("start_delay_s", 0.0, "wall seconds to wait before the simulated clock starts", 0.0, 600.0),
+    ParamSpec("clock_step_s", 0.05, "simulated time between clock messages and model steps, s", 0.001, 1.0),
+    ParamSpec("frame_rate_hz", 3.0, "camera frame rate (model mode: state rate), Hz", 0.01, 200.0),
+    ParamSpec("width_px", 1280, "rendered frame width, px", 16, 8192),
+    ParamSpec("height_px", 1024, "rendered frame height, px", 16, 8192),
+    ParamSpec("px_per_mm", 12.0, "camera scale, px/mm", 1.0, 100.0),
+    ParamSpec("noise_dn", 5.0, "sensor noise sigma, DN", 0.0, 100.0),
+    ParamSpec("blur_px", 1.0, "optical blur sigma, px", 0.0, 20.0),
+    ParamSpec("illumination_gradient", 0.25, "fractional brightness change across the frame", 0.0, 1.9),
+    ParamSpec("jitter_mm", 0.0, "per-frame centre jitter sigma, mm", 0.0, 1.0),
+    ParamSpec("publish_compressed", False, "also publish camera/image_raw/compressed (lossless PNG)"),
+    ParamSpec("publish_raw", True, "publish camera/image_raw"),
+    ParamSpec("seed", 1, "seed of the rendered noise and jitter", 0, 2**31 - 1),
+    ParamSpec("frame_id", "camera", "frame_id of images, camera_info and states"),
+]
+
+
+LIVE_PARAMS = ("real_time_factor", "follow_shaker", "frequency_hz", "gamma_g", "noise_dn")
+"""Parameters that take effect while running; the others are fixed at start-up."""
+
+
+def rig_params(v: dict[str, Any]) -> SimParams:
+    """SimParams from the node's parameter values (ValueError naming the bad one)."""
+    lists = ("designs", "chiralities", "positions_x_mm", "positions_y_mm", "free_speeds_rad_s", "theta0_rad")
+    n = len(v["designs"])
+    for name in lists:
+        if len(v[name]) != n:
+            raise ValueError(f"{name} has {len(v[name])} entries but designs has {n}")
+    spinners = tuple(
+        Spinner(position_mm=(v["positions_x_mm"][i], v["positions_y_mm"][i]), design=v["designs"][i],
+                chirality=int(v["chiralities"][i]), free_speed_rad_s=v["free_speeds_rad_s"][i],
+                theta0_rad=v["theta0_rad"][i])
+        for i in range(n)
+    )
+    return SimParams(spinners=spinners, drive=Drive(f_hz=v["frequency_hz"], gamma_g=v["gamma_g"]))
+
+
+class SimNode(Node):
+    """Thin ROS wrapper around SimRig + FrameRenderer."""
+
+    def __init__(self) -> None:
+        super().__init__("spinner_sim")
+        self.v = declare_parameters(self, PARAMS)
+        if self.v["output_mode"] not in ("camera", "model"):
+            raise ValueError(f"output_mode must be 'camera' or 'model', got {self.v['output_mode']!r}")
+        self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]))
+        self.camera_mode = self.v["output_mode"] == "camera"
+        if self.camera_mode:
+            self.camera = CameraModel(width_px=self.v["width_px"], height_px=self.v["height_px"],
+                                      px_per_mm=self.v["px_per_mm"])
+            style = SceneStyle(noise_dn=self.v["noise_dn"], blur_px=self.v["blur_px"], jitter_mm=self.v["jitter_mm"],
+                               illumination_gradient=self.v["illumination_gradient"], seed=self.v["seed"])
+            self.renderer = FrameRenderer(self.camera, style)
+            if self.v["publish_raw"]:
+                self.pub_image = self.create_publisher(Image, "camera/image_raw", 10)
+            if self.v["publish_compressed"]:
+                self.pub_png = self.create_publisher(CompressedImage, "camera/image_raw/compressed", 10)
+            self.pub_info = self.create_publisher(CameraInfo, "camera/camera_info", 10)
+        else:
+            self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", 10)
+        self.pub_truth = self.create_publisher(SpinnerStateArray, "sim/ground_truth", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.pub_clock = None
+        if self.v["publish_clock"]:
+            self.pub_clock = self.create_publisher(ClockMsg, "clock", QoSProfile(depth=10,
+                                                   reliability=ReliabilityPolicy.RELIABLE))
+        self.create_subscription(ShakerState, "shaker/state", self.on_shaker, 10)
+        self.create_service(ResetSim, "sim/reset", self.on_reset)
+        self.t0_ns = (time.time_ns() // 1_000_000_000) * 1_000_000_000
+        self.frame_index = 0
+        self.shaker_seen = False
+        self.shaker_state = "none"
+        self.renders_s: list[float] = []
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.wall_start = time.monotonic() + self.v["start_delay_s"]
+        self.sim_target_s = 0.0
+        ParameterGuard(self, [p for p in PARAMS if p.name in LIVE_PARAMS], self.apply_live)
+        self.create_timer(0.01, self.tick, clock=wall)
+        self.create_timer(1.0, self.publish_diagnostics, clock=wall)
+        self.get_logger().info(
+            f"{self.rig.n} spinners, {self.v['output_mode']} mode, x{self.v['real_time_factor']} real time, "
+            f"clock {'on' if self.pub_clock else 'off'}")
+
+    def apply_live(self, changes: dict[str, Any]) -> None:
+        """Apply accepted run-time parameter changes (the pacing keeps the present simulated time)."""
+        if "real_time_factor" in changes:
+            self.wall_start = time.monotonic() - self.sim_target_s / changes["real_time_factor"]
+        self.v.update(changes)
+        if ("frequency_hz" in changes or "gamma_g" in changes) and not self.shaker_seen:
+            self.rig.set_drive(self.v["frequency_hz"], self.v["gamma_g"])
+        if "noise_dn" in changes and self.camera_mode:
+            self.renderer = FrameRenderer(self.camera, dataclasses.replace(self.renderer.style,
+                                                                           noise_dn=changes["noise_dn"]))
+
+    # --- inputs -------------------------------------------------------------------------
+    def on_shaker(self, msg: ShakerState) -> None:
+        if not self.v["follow_shaker"]:
+            return
+        self.shaker_seen = True
+        active = msg.state in (ShakerState.STATE_RAMPING, ShakerState.STATE_HOLDING, ShakerState.STATE_STOPPING)
+        gamma = msg.gamma_meas_g if (active and msg.measurement_valid and math.isfinite(msg.gamma_meas_g)) else 0.0
+        f = msg.frequency_hz if (math.isfinite(msg.frequency_hz) and msg.frequency_hz > 0) else self.rig.f_hz
+        self.shaker_state = {0: "idle", 1: "ramping", 2: "holding", 3: "stopping", 4: "fault"}.get(msg.state, "?")
+        try:
+            self.rig.set_drive(f, max(0.0, gamma))
+        except ValueError as exc:
+            self.get_logger().warn(f"ignoring shaker/state: {exc}")
+
+    def on_reset(self, req: ResetSim.Request, resp: ResetSim.Response) -> ResetSim.Response:
+        try:
+            self.rig.reset(np.asarray(req.theta_rad), np.asarray(req.omega_rad_s), bool(req.restart_time))
+        except ValueError as exc:
+            resp.success, resp.message = False, str(exc)
+            return resp
+        if req.restart_time:
+            self.wall_start, self.sim_target_s = time.monotonic(), 0.0
+        resp.success, resp.message = True, f"reset {self.rig.n} spinners at t = {self.rig.t_s:.3f} s"
+        return resp
+
+    # --- the simulation loop ------------------------------------------------------------
+    def tick(self) -> None:
+        """Advance simulated time to real_time_factor x wall time, emitting clock and frames on the way."""
+        target = (time.monotonic() - self.wall_start) * self.v["real_time_factor"]
+        step = self.v["clock_step_s"]
+        frame_period = 1.0 / self.v["frame_rate_hz"]
+        budget_end = time.monotonic() + 0.05  # stay responsive: at most 50 ms of work per tick
+        while self.sim_target_s + step <= target and time.monotonic() < budget_end:
+            t_next = self.sim_target_s + step
+            next_frame_t = self.frame_index * frame_period
+            if next_frame_t <= t_next:
+                self.rig.advance_to(max(next_frame_t, self.rig.t_s))
+                self.publish_frame(next_frame_t)
+                self.frame_index += 1
+            self.rig.advance_to(t_next)
+            self.sim_target_s = t_next
+            if self.pub_clock is not None:
+                self.pub_clock.publish(ClockMsg(clock=ns_to_stamp(self.stamp_ns(t_next))))
+
+    def stamp_ns(self, t_s: float) -> int:
+        return self.t0_ns + round(t_s * 1e9)
+
+    def _states(self, header: Header, source: str, quality: float) -> SpinnerStateArray:
+        msg = SpinnerStateArray(header=header, frame_index=self.frame_index, source=source)
+        theta, omega = self.rig.theta_rad, self.rig.omega_rad_s
+        for i, s in enumerate(self.rig.params.spinners):
+            st = SpinnerState(id=i + 1, theta_rad=float(theta[i]), omega_rad_s=float(omega[i]), quality=quality,
+                              status=SpinnerState.STATUS_OK, design=s.design, chirality=s.chirality)
+            st.position_mm.x, st.position_mm.y = float(s.position_mm[0]), float(s.position_mm[1])
+            msg.spinners.append(st)
+        return msg
+
+    def publish_frame(self, t_s: float) -> None:
+        header = Header(stamp=ns_to_stamp(self.stamp_ns(t_s)), frame_id=self.v["frame_id"])
+        self.pub_truth.publish(self._states(header, "sim_ground_truth", 1.0))
+        if not self.camera_mode:
+            self.pub_state.publish(self._states(header, "sim_model", 1.0))
+            return
+        poses = [SpinnerPose(s.design, s.chirality, s.position_mm, float(th))
+                 for s, th in zip(self.rig.params.spinners, self.rig.theta_rad, strict=True)]
+        start = time.perf_counter()
+        img = self.renderer.render(poses, self.frame_index)
+        self.renders_s.append(time.perf_counter() - start)
+        if self.v["publish_raw"]:
+            self.pub_image.publish(mono8_to_image(img, header))
+        if self.v["publish_compressed"]:
+            self.pub_png.publish(mono8_to_png(img, header))
+        self.pub_info.publish(self.camera_info(header))
+
+    def camera_info(self, header: Header) -> CameraInfo:
+        """Pinhole model of the rendered camera: focal length in px per mm of bath at unit distance."""
+        w, h, s = self.v["width_px"], self.v["height_px"], self.v["px_per_mm"]
+        cu, cv = (w - 1) / 2.0, (h - 1) / 2.0
+        return CameraInfo(header=header, width=w, height=h, distortion_model="plumb_bob", d=[0.0] * 5,
+                          k=[s, 0.0, cu, 0.0, s, cv, 0.0, 0.0, 1.0], r=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0],
+                          p=[s, 0.0, cu, 0.0, 0.0, s, cv, 0.0, 0.0, 0.0, 1.0, 0.0])
+
+    def publish_diagnostics(self) -> None:
+        lag = (time.monotonic() - self.wall_start) * self.v["real_time_factor"] - self.sim_target_s
+        level = DIAG_OK if lag < 1.0 else DIAG_WARN
+        renders = self.renders_s[-50:]
+        values = {
+            "sim_time_s": f"{self.rig.t_s:.3f}", "frames": self.frame_index, "drive_frequency_hz": self.rig.f_hz,
+            "drive_gamma_g": f"{self.rig.gamma_g:.4f}", "following_shaker": self.shaker_seen,
+            "shaker_state": self.shaker_state, "kernel_builds": self.rig.kernel_builds,
+            "behind_real_time_factor_s": f"{lag:.3f}",
+            "render_ms_mean": f"{1e3 * float(np.mean(renders)):.2f}" if renders else "n/a",
+        }
+        msg = "running" if level == DIAG_OK else f"falling behind by {lag:.1f} simulated s"
+        arr = DiagnosticArray(header=Header(stamp=ns_to_stamp(self.stamp_ns(self.rig.t_s))))
+        arr.status.append(diagnostic_status(f"{self.get_name()}: simulation", "spinner_sim", level, msg, values))
+        self.pub_diag.publish(arr)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``sim_node`` (``ros2 run spinner_sim sim_node``)."""
+    raise SystemExit(run_node(SimNode, "spinner_sim", args))
+
+
+if __name__ == "__main__":
+    main()

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import threading
+from array import array
 from typing import Any
 
 import numpy as np
@@ -140,7 +141,8 @@ class ShakerNode(Node):
                 raise ValueError(f"start-up set point refused: {reason}")
         self._stop = threading.Event()
         if v["backend"] == "sim":
-            self.create_timer(v["block_s"], self.step)
+            self._clock_start_ns: int | None = None
+            self.create_timer(v["block_s"], self._sim_tick)
         else:
             self._thread = threading.Thread(target=self._hardware_loop, daemon=True)
             self._thread.start()
@@ -187,6 +189,17 @@ class ShakerNode(Node):
         if g is not None:
             self._batch_accel(blk.start_sample, g, blk, header, rec.frequency_hz)
 
+    def _sim_tick(self) -> None:
+        """Step the simulated plant as many blocks as the node clock has advanced (catches up skipped ticks)."""
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns == 0:
+            return  # use_sim_time and no clock yet
+        if self._clock_start_ns is None:
+            self._clock_start_ns = now_ns
+        due = int((now_ns - self._clock_start_ns) / 1e9 / self.v["block_s"]) + 1
+        for _ in range(min(max(0, due - self.updates), 200)):
+            self.step()
+
     def _batch_accel(self, start: int, g: np.ndarray, blk, header: Header, f_hz: float) -> None:
         if self._accel_start is None:
             self._accel_start = (start, header)
@@ -202,9 +215,9 @@ class ShakerNode(Node):
                          first_sample_index=int(first), channel_count=samples.shape[0],
                          channel_names=[f"accel_{i}" for i in range(samples.shape[0])], frequency_hz=float(f_hz),
                          clipped=bool(self.last is not None and self.last.fault == FaultCode.ADC_CLIP))
-        msg.samples_g = samples.T.astype(np.float32).ravel().tolist()
+        msg.samples_g = array("f", samples.T.astype(np.float32).tobytes())
         if len(self._drive) == len(self._accel):
-            msg.drive = np.concatenate(self._drive).astype(np.float32).tolist()
+            msg.drive = array("f", np.concatenate(self._drive).astype(np.float32).tobytes())
         self.pub_accel.publish(msg)
         self._accel, self._drive, self._accel_start = [], [], None
 

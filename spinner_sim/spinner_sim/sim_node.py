@@ -63,6 +63,9 @@ PARAMS = [
     ParamSpec("real_time_factor", 1.0, "simulated seconds per wall second", 0.01, 1000.0),
     ParamSpec("publish_clock", False, "publish the simulated time on clock (for use_sim_time graphs)"),
     ParamSpec("start_delay_s", 0.0, "wall seconds to wait before the simulated clock starts", 0.0, 600.0),
+    ParamSpec("wait_for_subscribers", [""], "topics that must each have a subscriber (e.g. the recorder's, the "
+              "tracker's) before the simulated clock starts, so that nothing of the run is missed"),
+    ParamSpec("wait_timeout_s", 60.0, "start anyway after this long waiting for subscribers, s", 0.0, 3600.0),
     ParamSpec("clock_step_s", 0.05, "simulated time between clock messages and model steps, s", 0.001, 1.0),
     ParamSpec("frame_rate_hz", 3.0, "camera frame rate (model mode: state rate), Hz", 0.01, 200.0),
     ParamSpec("width_px", 1280, "rendered frame width, px", 16, 8192),
@@ -78,6 +81,10 @@ PARAMS = [
     ParamSpec("frame_id", "camera", "frame_id of images, camera_info and states"),
 ]
 
+
+PUB_DEPTH = 100
+"""History depth of the data publishers: a few seconds of frames, so a briefly starved subscriber
+(recorder, tracker) catches up instead of losing messages."""
 
 LIVE_PARAMS = ("real_time_factor", "follow_shaker", "frequency_hz", "gamma_g", "noise_dn")
 """Parameters that take effect while running; the others are fixed at start-up."""
@@ -116,13 +123,13 @@ class SimNode(Node):
                                illumination_gradient=self.v["illumination_gradient"], seed=self.v["seed"])
             self.renderer = FrameRenderer(self.camera, style)
             if self.v["publish_raw"]:
-                self.pub_image = self.create_publisher(Image, "camera/image_raw", 10)
+                self.pub_image = self.create_publisher(Image, "camera/image_raw", PUB_DEPTH)
             if self.v["publish_compressed"]:
-                self.pub_png = self.create_publisher(CompressedImage, "camera/image_raw/compressed", 10)
-            self.pub_info = self.create_publisher(CameraInfo, "camera/camera_info", 10)
+                self.pub_png = self.create_publisher(CompressedImage, "camera/image_raw/compressed", PUB_DEPTH)
+            self.pub_info = self.create_publisher(CameraInfo, "camera/camera_info", PUB_DEPTH)
         else:
-            self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", 10)
-        self.pub_truth = self.create_publisher(SpinnerStateArray, "sim/ground_truth", 10)
+            self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", PUB_DEPTH)
+        self.pub_truth = self.create_publisher(SpinnerStateArray, "sim/ground_truth", PUB_DEPTH)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.pub_clock = None
         if self.v["publish_clock"]:
@@ -138,6 +145,7 @@ class SimNode(Node):
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.wall_start = time.monotonic() + self.v["start_delay_s"]
         self.sim_target_s = 0.0
+        self.started = False
         ParameterGuard(self, [p for p in PARAMS if p.name in LIVE_PARAMS], self.apply_live)
         self.create_timer(0.01, self.tick, clock=wall)
         self.create_timer(1.0, self.publish_diagnostics, clock=wall)
@@ -182,8 +190,26 @@ class SimNode(Node):
         return resp
 
     # --- the simulation loop ------------------------------------------------------------
+    def _ready(self) -> bool:
+        """True once the start delay is over and every awaited topic has a subscriber (or the wait timed out)."""
+        now = time.monotonic()
+        if now < self.wall_start:
+            return False
+        waiting = [t for t in self.v["wait_for_subscribers"] if t and self.count_subscribers(t) == 0]
+        if waiting and now - self.wall_start < self.v["wait_timeout_s"]:
+            return False
+        if waiting:
+            self.get_logger().warn(f"starting without subscribers on {waiting}")
+        self.wall_start = now
+        self.t0_ns = (time.time_ns() // 1_000_000) * 1_000_000  # simulated t = 0 is now, to the millisecond
+        self.started = True
+        self.get_logger().info("simulated clock started")
+        return True
+
     def tick(self) -> None:
         """Advance simulated time to real_time_factor x wall time, emitting clock and frames on the way."""
+        if not self.started and not self._ready():
+            return
         target = (time.monotonic() - self.wall_start) * self.v["real_time_factor"]
         step = self.v["clock_step_s"]
         frame_period = 1.0 / self.v["frame_rate_hz"]

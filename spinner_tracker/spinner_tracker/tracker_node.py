@@ -68,6 +68,8 @@ PARAMS = [
     ParamSpec("initial_theta_rad", [0.0], "theta reported at the first frame per id, rad (reference angles)"),
     ParamSpec("method", "profile", "angle refinement: profile, ecc or moment"),
     ParamSpec("frame_id", "camera", "frame_id of published frames (source input)"),
+    ParamSpec("queue_depth", 5, "image subscription depth: small on a live rig (newest frames), large for "
+              "simulation and replay (every frame measured)", 1, 10000),
 ]
 
 
@@ -115,7 +117,7 @@ class TrackerNode(Node):
             raise ValueError(f"image_transport must be raw or png, got {self.v['image_transport']!r}")
         tracker_config(self.v, 1280, 1024)  # validate the configuration before anything starts
         self.tracker: Tracker | None = None
-        self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", 10)
+        self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", 100)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.frames = 0
         self.bad_frames = 0
@@ -134,9 +136,10 @@ class TrackerNode(Node):
             self._thread = threading.Thread(target=self._source_loop, daemon=True)
             self._thread.start()
         elif self.v["image_transport"] == "png":
-            self.create_subscription(CompressedImage, "camera/image_raw/compressed", self.on_compressed, 10)
+            self.create_subscription(CompressedImage, "camera/image_raw/compressed", self.on_compressed,
+                                     self.v["queue_depth"])
         else:
-            self.create_subscription(Image, "camera/image_raw", self.on_image, 10)
+            self.create_subscription(Image, "camera/image_raw", self.on_image, self.v["queue_depth"])
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"tracking from {self.v['source'] or 'the camera/image_raw topic'}")
 

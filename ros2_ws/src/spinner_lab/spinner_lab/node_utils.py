@@ -162,7 +162,10 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         rclpy.try_shutdown()
         return 0
     try:
-        rclpy.spin(node)
+        # spin in short slices: a signal is only handled when Python regains control, and with
+        # use_sim_time a stopped clock would otherwise leave the executor waiting forever
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
     except KeyboardInterrupt:
         pass
     finally:

@@ -21,6 +21,7 @@ from pathlib import Path
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -71,8 +72,10 @@ class RecorderNode(Node):
         self._skipped: set[str] = set()
         self._use_sim_time = bool(self.get_parameter("use_sim_time").value)
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.create_timer(discovery_period_s, self._discover)
-        self.create_timer(1.0, self._publish_diagnostics)
+        # wall-clock timers: with use_sim_time the recorder must discover topics before the clock starts
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(discovery_period_s, self._discover, clock=steady)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self._discover()
 
     def _string_list_parameter(self, name: str, default: list[str]) -> list[str]:
@@ -118,7 +121,11 @@ class RecorderNode(Node):
         qos = to_rclpy(adapt_subscription_qos(offered, self._depth))
 
         def on_message(data: bytes, msg_info: dict) -> None:
-            log_ns = self.get_clock().now().nanoseconds if self._use_sim_time else msg_info["received_timestamp"]
+            # receive time on the node clock; with sim time, before the first clock message
+            # (the clock reads 0) the wall receive time stands in, so no message is logged at 1970
+            log_ns = self.get_clock().now().nanoseconds if self._use_sim_time else 0
+            if log_ns == 0:
+                log_ns = msg_info["received_timestamp"]
             self._writer.submit(topic, data, log_ns, msg_info["source_timestamp"])
 
         def on_lost(status) -> None:

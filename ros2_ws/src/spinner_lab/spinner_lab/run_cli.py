@@ -104,7 +104,7 @@ def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0) ->
         watcher = ClockWatcher(sim=cfg.mode == "sim")
         started = time.monotonic()
         unit = "sim s" if cfg.mode == "sim" else "s"
-        with tqdm(total=round(total_s, 1), unit=unit, desc=f"run {cfg.name}", file=sys.stderr,
+        with tqdm(total=round(total_s, 1), unit=unit, desc=f"run {cfg.name}", file=sys.stderr, mininterval=0.5,
                   bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} {unit} [{elapsed}<{remaining}]") as bar:
             while not stop_reason:
                 dead = supervisor.exited()
@@ -122,8 +122,7 @@ def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0) ->
                         status = 1
                         break
                     continue
-                bar.n = min(round(elapsed, 1), bar.total)
-                bar.refresh()
+                bar.update(max(0.0, min(round(elapsed, 1), bar.total) - bar.n))
                 if elapsed >= total_s:
                     break
                 if cfg.mode != "sim":

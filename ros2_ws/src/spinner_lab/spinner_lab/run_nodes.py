@@ -17,9 +17,9 @@ import yaml
 from spinner_lab.run_config import RunConfig
 from spinner_lab.supervisor import ProcessSpec
 
-START_DELAY_S = 3.0
-"""Wall seconds the simulator waits before its clock starts, so that the recorder and the
-tracker have discovered it and nothing of the run is missed."""
+START_DELAY_S = 1.0
+"""Wall seconds the simulator waits before its clock starts (then also until the recorder
+and the tracker subscribe), so that nothing of the run is missed."""
 
 
 def find_executable(package: str, executable: str) -> Path:
@@ -69,6 +69,7 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
         nodes["tracker"] = ("spinner_tracker", "tracker_node", {
             "input": "topic",
             "image_transport": "raw",
+            "queue_depth": 1000 if sim else 5,  # simulation: measure every frame, even if briefly starved
             "px_per_mm": cfg.camera.px_per_mm,
             "anchors_x_mm": xs,
             "anchors_y_mm": ys,
@@ -90,6 +91,8 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "real_time_factor": cfg.real_time_factor,
             "publish_clock": True,
             "start_delay_s": START_DELAY_S,
+            # the recorder and the tracker must be listening before the first frame
+            "wait_for_subscribers": ["sim/ground_truth", "camera/image_raw" if camera_mode else "spinners/state"],
             "frame_rate_hz": cfg.camera.frame_rate_hz,
             "width_px": cfg.camera.width_px,
             "height_px": cfg.camera.height_px,

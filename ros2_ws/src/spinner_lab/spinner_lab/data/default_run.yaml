@@ -6,7 +6,7 @@ name: reference
 mode: sim                      # sim | hardware
 duration_s: 198.4              # simulated (or, on hardware, wall) seconds of the hold
 settle_s: 0.0                  # extra seconds before duration_s starts counting (shaker ramp)
-real_time_factor: 8.0          # simulated seconds per wall second (sim mode only)
+real_time_factor: 5.0          # simulated seconds per wall second (sim mode only)
 drive:
   frequency_hz: 90.0
   gamma_g: 1.6
@@ -28,4 +28,4 @@ camera:
   compressed: png              # also publish camera/image_raw/compressed (lossless PNG)
 record:
   topics: all                  # all | list of topic names
-  exclude: [camera/image_raw]  # the PNG-compressed copy is recorded instead (lossless, smaller)
+  exclude: ['^/camera/image_raw$']  # regular expressions; the lossless PNG copy is recorded instead

@@ -26,6 +26,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from spinner_lab.node_utils import (
+    DATA_QOS_DEPTH,
     DIAG_ERROR,
     DIAG_OK,
     DIAG_WARN,
@@ -121,8 +122,8 @@ class ShakerNode(Node):
                 raise ValueError("inject is only for the sim backend")
             name, at_s, params = parse_injection(text)
             self.backend.inject(name, at_s, **params)
-        self.pub_state = self.create_publisher(ShakerStateMsg, "shaker/state", 10)
-        self.pub_accel = self.create_publisher(AccelBlock, "shaker/accel", 10)
+        self.pub_state = self.create_publisher(ShakerStateMsg, "shaker/state", DATA_QOS_DEPTH)
+        self.pub_accel = self.create_publisher(AccelBlock, "shaker/accel", DATA_QOS_DEPTH)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_service(SetDrive, "shaker/set_drive", self.on_set_drive)
         self.create_service(Trigger, "shaker/stop", self.on_stop)

@@ -29,6 +29,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from spinner_lab.image_msgs import mono8_to_image, mono8_to_png
 from spinner_lab.node_utils import (
+    DATA_QOS_DEPTH,
     DIAG_OK,
     DIAG_WARN,
     ParameterGuard,
@@ -82,10 +83,6 @@ PARAMS = [
 ]
 
 
-PUB_DEPTH = 100
-"""History depth of the data publishers: a few seconds of frames, so a briefly starved subscriber
-(recorder, tracker) catches up instead of losing messages."""
-
 LIVE_PARAMS = ("real_time_factor", "follow_shaker", "frequency_hz", "gamma_g", "noise_dn")
 """Parameters that take effect while running; the others are fixed at start-up."""
 
@@ -123,13 +120,13 @@ class SimNode(Node):
                                illumination_gradient=self.v["illumination_gradient"], seed=self.v["seed"])
             self.renderer = FrameRenderer(self.camera, style)
             if self.v["publish_raw"]:
-                self.pub_image = self.create_publisher(Image, "camera/image_raw", PUB_DEPTH)
+                self.pub_image = self.create_publisher(Image, "camera/image_raw", DATA_QOS_DEPTH)
             if self.v["publish_compressed"]:
-                self.pub_png = self.create_publisher(CompressedImage, "camera/image_raw/compressed", PUB_DEPTH)
-            self.pub_info = self.create_publisher(CameraInfo, "camera/camera_info", PUB_DEPTH)
+                self.pub_png = self.create_publisher(CompressedImage, "camera/image_raw/compressed", DATA_QOS_DEPTH)
+            self.pub_info = self.create_publisher(CameraInfo, "camera/camera_info", DATA_QOS_DEPTH)
         else:
-            self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", PUB_DEPTH)
-        self.pub_truth = self.create_publisher(SpinnerStateArray, "sim/ground_truth", PUB_DEPTH)
+            self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", DATA_QOS_DEPTH)
+        self.pub_truth = self.create_publisher(SpinnerStateArray, "sim/ground_truth", DATA_QOS_DEPTH)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.pub_clock = None
         if self.v["publish_clock"]:
@@ -190,12 +187,18 @@ class SimNode(Node):
         return resp
 
     # --- the simulation loop ------------------------------------------------------------
+    def _subscribed_by_others(self, topic: str) -> bool:
+        """Whether a node other than this one subscribes to ``topic``."""
+        name = self.resolve_topic_name(topic)
+        return any((i.node_name, i.node_namespace) != (self.get_name(), self.get_namespace())
+                   for i in self.get_subscriptions_info_by_topic(name))
+
     def _ready(self) -> bool:
         """True once the start delay is over and every awaited topic has a subscriber (or the wait timed out)."""
         now = time.monotonic()
         if now < self.wall_start:
             return False
-        waiting = [t for t in self.v["wait_for_subscribers"] if t and self.count_subscribers(t) == 0]
+        waiting = [t for t in self.v["wait_for_subscribers"] if t and not self._subscribed_by_others(t)]
         if waiting and now - self.wall_start < self.v["wait_timeout_s"]:
             return False
         if waiting:

@@ -24,6 +24,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from spinner_lab.image_msgs import compressed_to_mono8, image_to_mono8, mono8_to_image
 from spinner_lab.node_utils import (
+    DATA_QOS_DEPTH,
     DIAG_ERROR,
     DIAG_OK,
     DIAG_WARN,
@@ -117,7 +118,7 @@ class TrackerNode(Node):
             raise ValueError(f"image_transport must be raw or png, got {self.v['image_transport']!r}")
         tracker_config(self.v, 1280, 1024)  # validate the configuration before anything starts
         self.tracker: Tracker | None = None
-        self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", 100)
+        self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", DATA_QOS_DEPTH)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.frames = 0
         self.bad_frames = 0
@@ -131,8 +132,8 @@ class TrackerNode(Node):
 
             self.source = open_source(self.v["source"], self.v["frame_rate_hz"])
             self.source.open()
-            self.pub_image = self.create_publisher(Image, "camera/image_raw", 10)
-            self.pub_info = self.create_publisher(CameraInfo, "camera/camera_info", 10)
+            self.pub_image = self.create_publisher(Image, "camera/image_raw", DATA_QOS_DEPTH)
+            self.pub_info = self.create_publisher(CameraInfo, "camera/camera_info", DATA_QOS_DEPTH)
             self._thread = threading.Thread(target=self._source_loop, daemon=True)
             self._thread.start()
         elif self.v["image_transport"] == "png":

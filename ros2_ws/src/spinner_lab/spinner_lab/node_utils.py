@@ -19,6 +19,11 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+DATA_QOS_DEPTH = 100
+"""History depth of every data publisher of the topic contract (frames, states, shaker): a few
+seconds of messages, so that a briefly starved subscriber (recorder, tracker) catches up instead
+of losing messages, and so that the simulated and the real graph offer the same QoS."""
+
 DIAG_OK = DiagnosticStatus.OK
 DIAG_WARN = DiagnosticStatus.WARN
 DIAG_ERROR = DiagnosticStatus.ERROR

@@ -43,9 +43,10 @@ class ClockWatcher:
         if sim:
             import rclpy
             from rclpy.qos import QoSProfile, ReliabilityPolicy
+            from rclpy.signals import SignalHandlerOptions
             from rosgraph_msgs.msg import Clock
 
-            rclpy.init(args=[])
+            rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # the run handles signals
             self._node = rclpy.create_node("run_progress")
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
             self._node.create_subscription(Clock, "clock", self._on_clock, qos)

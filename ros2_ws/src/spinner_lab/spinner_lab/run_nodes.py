@@ -92,7 +92,8 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "publish_clock": True,
             "start_delay_s": START_DELAY_S,
             # the recorder and the tracker must be listening before the first frame
-            "wait_for_subscribers": ["sim/ground_truth", "camera/image_raw" if camera_mode else "spinners/state"],
+            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel",
+                                     *(["camera/image_raw", "camera/camera_info"] if camera_mode else [])],
             "frame_rate_hz": cfg.camera.frame_rate_hz,
             "width_px": cfg.camera.width_px,
             "height_px": cfg.camera.height_px,

@@ -48,6 +48,14 @@ class Probe:
             rclpy.spin_once(self.node, timeout_sec=0.02)
         return done()
 
+    def call(self, srv_type: type, name: str, request: Any, timeout_s: float = 20.0) -> Any:
+        """Call a service of another process and wait for its response (AssertionError on timeout)."""
+        client = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not available"
+        future = client.call_async(request)
+        assert self.spin_until(future.done, timeout_s), f"service {name} did not answer"
+        return future.result()
+
     def close(self) -> None:
         """Destroy the node and shut rclpy down."""
         self.node.destroy_node()

@@ -25,14 +25,6 @@ def probe():
     p.close()
 
 
-def _call(probe: Probe, srv_type, name: str, request, timeout_s: float = 20.0):
-    client = probe.node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not available"
-    future = client.call_async(request)
-    assert probe.spin_until(future.done, timeout_s)
-    return future.result()
-
-
 def _states(probe: Probe) -> list[ShakerState]:
     return probe.msgs["shaker/state"]
 
@@ -51,12 +43,12 @@ def test_ramps_holds_refuses_above_ceiling_and_stops(probe):
         blocks = probe.msgs["shaker/accel"]
         assert blocks and blocks[-1].channel_count == 2 and len(blocks[-1].samples_g) == 2 * 1000
         assert np.max(np.abs(blocks[-1].samples_g)) == pytest.approx(0.6, rel=0.15)  # peak incl. harmonics, noise
-        too_high = _call(probe, SetDrive, "shaker/set_drive", SetDrive.Request(frequency_hz=90.0, gamma_g=4.0))
+        too_high = probe.call(SetDrive, "shaker/set_drive", SetDrive.Request(frequency_hz=90.0, gamma_g=4.0))
         assert not too_high.accepted and "ceiling" in too_high.reason.lower()
         assert 0 < too_high.gamma_ceiling_g < 4.0
-        nan = _call(probe, SetDrive, "shaker/set_drive", SetDrive.Request(frequency_hz=math.nan, gamma_g=1.0))
+        nan = probe.call(SetDrive, "shaker/set_drive", SetDrive.Request(frequency_hz=math.nan, gamma_g=1.0))
         assert not nan.accepted
-        stopped = _call(probe, Trigger, "shaker/stop", Trigger.Request())
+        stopped = probe.call(Trigger, "shaker/stop", Trigger.Request())
         assert stopped.success
         assert probe.spin_until(lambda: _states(probe)[-1].state == ShakerState.STATE_IDLE, 20.0)
         assert _states(probe)[-1].drive_amplitude == pytest.approx(0.0, abs=1e-9)
@@ -82,3 +74,18 @@ def test_accelerometer_loss_cuts_the_drive_and_never_claims_holding_during_the_f
     assert drive_before > 0
     # drive below 1 % of its value within 0.2 s (4 updates of 0.05 s)
     assert all(m.drive_amplitude < 0.01 * drive_before for m in after[4:])
+
+
+def test_lost_command_heartbeat_cuts_the_drive(probe):
+    """With heartbeat_timeout_s set and no heartbeat or command arriving, the ROS side counts as lost."""
+    node = start_node("shaker_bridge", "shaker_node", "-p", "autostart:=true", "-p", "gamma_g:=0.6",
+                      "-p", "ramp_g_s:=0.6", "-p", "heartbeat_timeout_s:=1.5")
+    try:
+        assert probe.spin_until(lambda: any(m.state == ShakerState.STATE_FAULT for m in _states(probe)), 60.0), \
+            node.stderr
+        probe.spin_for(0.5)
+    finally:
+        stop(node)
+    fault = next(m for m in _states(probe) if m.state == ShakerState.STATE_FAULT)
+    assert fault.fault == "heartbeat_lost"
+    assert _states(probe)[-1].drive_amplitude == pytest.approx(0.0, abs=1e-9)

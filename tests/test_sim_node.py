@@ -26,14 +26,6 @@ def probe():
     p.close()
 
 
-def _call(probe: Probe, srv_type, name: str, request, timeout_s: float = 20.0):
-    client = probe.node.create_client(srv_type, name)
-    assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not available"
-    future = client.call_async(request)
-    assert probe.spin_until(future.done, timeout_s)
-    return future.result()
-
-
 def test_model_mode_publishes_states_and_truth_with_equal_stamps_faster_than_real_time(probe):
     probe.listen(SpinnerStateArray, "sim/spinners/state", 100)
     probe.listen(SpinnerStateArray, "sim/sim/ground_truth", 100)
@@ -96,9 +88,9 @@ def test_reset_service_and_refused_parameters_keep_the_node_running(probe):
     node = start_node("spinner_sim", "sim_node", "-p", "output_mode:=model", "-p", "real_time_factor:=5.0")
     try:
         assert probe.spin_until(lambda: len(probe.msgs["sim/ground_truth"]) >= 2, 60.0), node.stderr
-        bad = _call(probe, ResetSim, "sim/reset", ResetSim.Request(theta_rad=[1.0, 2.0, 3.0]))
+        bad = probe.call(ResetSim, "sim/reset", ResetSim.Request(theta_rad=[1.0, 2.0, 3.0]))
         assert not bad.success and "2 values" in bad.message
-        ok = _call(probe, ResetSim, "sim/reset", ResetSim.Request(theta_rad=[5.0, 7.0], omega_rad_s=[0.0, 0.0]))
+        ok = probe.call(ResetSim, "sim/reset", ResetSim.Request(theta_rad=[5.0, 7.0], omega_rad_s=[0.0, 0.0]))
         assert ok.success, ok.message
         n0 = len(probe.msgs["sim/ground_truth"])
         assert probe.spin_until(lambda: len(probe.msgs["sim/ground_truth"]) >= n0 + 2, 30.0)
@@ -106,7 +98,7 @@ def test_reset_service_and_refused_parameters_keep_the_node_running(probe):
         assert [s.theta_rad for s in first_after.spinners] == pytest.approx([5.0, 7.0], abs=0.2)
         nan = Parameter(name="real_time_factor", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
                                                                        double_value=-1.0))
-        result = _call(probe, SetParameters, "spinner_sim/set_parameters", SetParameters.Request(parameters=[nan]))
+        result = probe.call(SetParameters, "spinner_sim/set_parameters", SetParameters.Request(parameters=[nan]))
         assert not result.results[0].successful
         assert "real_time_factor" in result.results[0].reason
         n1 = len(probe.msgs["sim/ground_truth"])

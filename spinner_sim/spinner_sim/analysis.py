@@ -24,11 +24,11 @@ from .dynamics import SimResult, SpinnerModel, point_source_force
 from .geometry import max_radius_mm, pair_centres_mm, point_mass_g
 from .params import SimParams, Spinner
 from .sweep import run_tasks
+from .wave_force import NEWTON_PER_G_MM_S2
 
 FPS = 3.0  # the experiment's frame rate; analyses sample the model at it
 
 
-NEWTON_PER_G_MM_S2 = 1e-6  # 1 g mm/s^2 = 1e-3 kg x 1e-3 m/s^2
 
 
 def force_profile_n(params: SimParams, r_mm: np.ndarray) -> np.ndarray:

@@ -21,6 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from spinner_lab.validate import finite, positive
+
+from .wave_force import ALPHA, G_MM_S2, MU_G_MM_S, RHO_G_MM3, SIGMA_G_S2
 
 DESIGNS = ("main", "phase_lock", "phase_drift")
 """Spinner designs (CAD moulds MainSpinnerDesign, KuramotoPhaseLock, KuramotoPhaseDrift)."""
@@ -28,15 +31,11 @@ DESIGNS = ("main", "phase_lock", "phase_drift")
 METHODS = ("RK45", "DOP853")
 """Dormand-Prince integrators of scipy.integrate.solve_ivp offered here."""
 
-# Reference values (paper Appendix A/B and MODEL_NOTES.md "Units and parameters").
-REF_RHO_G_MM3 = 0.0011495  # 1149.5 kg/m^3, water-glycerol
-REF_SIGMA_G_S2 = 67.0  # 0.067 N/m
-REF_MU_G_MM_S = 0.01  # 0.01 Pa s
-REF_G_MM_S2 = 9810.0  # gravity used by the reference
+# Reference values (paper Appendix A/B and MODEL_NOTES.md "Units and parameters"); the fluid's
+# and alpha live with the wave force (wave_force.RHO_G_MM3, SIGMA_G_S2, MU_G_MM_S, G_MM_S2, ALPHA).
 REF_F_HZ = 90.0
 REF_GAMMA_G = 1.6  # peak bath acceleration in units of g
 REF_TAU_NU_S = 0.53  # viscous time scale (Appendix B)
-REF_ALPHA = 0.15  # wave-amplitude prefactor (Appendix B)
 REF_INERTIA_G_MM2 = 0.64  # moment of inertia (CAD)
 REF_MASS_G = 0.078  # spinner mass (not used by the wave force)
 REF_FREE_SPEED_RAD_S = 0.19  # isolated spinner at 90 Hz, 1.6 g
@@ -45,35 +44,18 @@ REF_THETA0_RAD = (0.0, 0.8)
 REF_REVOLUTIONS = 6
 
 
-def _check_finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
-
-
-def _check_positive(name: str, value: float) -> float:
-    v = _check_finite(name, value)
-    if v <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return v
-
-
 @dataclass(frozen=True)
 class Fluid:
     """Bath liquid: density g/mm^3, surface tension g/s^2 (= mN/m), dynamic viscosity g/(mm s)."""
 
-    rho_g_mm3: float = REF_RHO_G_MM3
-    sigma_g_s2: float = REF_SIGMA_G_S2
-    mu_g_mm_s: float = REF_MU_G_MM_S
-    g_mm_s2: float = REF_G_MM_S2
+    rho_g_mm3: float = RHO_G_MM3
+    sigma_g_s2: float = SIGMA_G_S2
+    mu_g_mm_s: float = MU_G_MM_S
+    g_mm_s2: float = G_MM_S2
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, _check_positive(f"fluid.{f.name}", getattr(self, f.name)))
+            object.__setattr__(self, f.name, positive(f"fluid.{f.name}", getattr(self, f.name)))
 
 
 @dataclass(frozen=True)
@@ -84,8 +66,8 @@ class Drive:
     gamma_g: float = REF_GAMMA_G
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "f_hz", _check_positive("drive.f_hz", self.f_hz))
-        gamma = _check_finite("drive.gamma_g", self.gamma_g)
+        object.__setattr__(self, "f_hz", positive("drive.f_hz", self.f_hz))
+        gamma = finite("drive.gamma_g", self.gamma_g)
         if gamma < 0.0:
             raise ValueError(f"drive.gamma_g must be >= 0, got {self.gamma_g!r}")
         object.__setattr__(self, "gamma_g", gamma)
@@ -113,7 +95,7 @@ class Spinner:
         pos = self.position_mm
         if isinstance(pos, str) or not isinstance(pos, Sequence) or len(pos) != 2:
             raise ValueError(f"{name}.position_mm must be a pair (x, y) in mm, got {pos!r}")
-        pos_t = (_check_finite(f"{name}.position_mm[0]", pos[0]), _check_finite(f"{name}.position_mm[1]", pos[1]))
+        pos_t = (finite(f"{name}.position_mm[0]", pos[0]), finite(f"{name}.position_mm[1]", pos[1]))
         if self.design not in DESIGNS:
             raise ValueError(f"{name}.design must be one of {DESIGNS}, got {self.design!r}")
         if isinstance(self.chirality, bool) or self.chirality not in (1, -1):
@@ -123,9 +105,9 @@ class Spinner:
             position_mm=pos_t,
             design=self.design,
             chirality=int(self.chirality),
-            free_speed_rad_s=_check_finite(f"{name}.free_speed_rad_s", self.free_speed_rad_s),
-            theta0_rad=_check_finite(f"{name}.theta0_rad", self.theta0_rad),
-            omega0_rad_s=None if omega0 is None else _check_finite(f"{name}.omega0_rad_s", omega0),
+            free_speed_rad_s=finite(f"{name}.free_speed_rad_s", self.free_speed_rad_s),
+            theta0_rad=finite(f"{name}.theta0_rad", self.theta0_rad),
+            omega0_rad_s=None if omega0 is None else finite(f"{name}.omega0_rad_s", omega0),
         )
 
     @property
@@ -154,10 +136,10 @@ class Integrator:
         if self.method not in METHODS:
             raise ValueError(f"integrator.method must be one of {METHODS}, got {self.method!r}")
         for name in ("rtol", "atol", "t_end_s"):
-            object.__setattr__(self, name, _check_positive(f"integrator.{name}", getattr(self, name)))
+            object.__setattr__(self, name, positive(f"integrator.{name}", getattr(self, name)))
         for name in ("sample_hz", "max_step_s"):
             if getattr(self, name) is not None:
-                object.__setattr__(self, name, _check_positive(f"integrator.{name}", getattr(self, name)))
+                object.__setattr__(self, name, positive(f"integrator.{name}", getattr(self, name)))
 
 
 def reference_spinners(spacing_mm: float = REF_SPACING_MM) -> tuple[Spinner, Spinner]:
@@ -183,7 +165,7 @@ class SimParams:
     drive: Drive = field(default_factory=Drive)
     spinners: tuple[Spinner, ...] = field(default_factory=reference_spinners)
     tau_nu_s: float = REF_TAU_NU_S
-    alpha: float = REF_ALPHA
+    alpha: float = ALPHA
     inertia_g_mm2: float = REF_INERTIA_G_MM2
     mass_g: float = REF_MASS_G
     integrator: Integrator = field(default_factory=Integrator)
@@ -202,13 +184,13 @@ class SimParams:
         checked = tuple(s.validate(f"spinners.{i}") for i, s in enumerate(spinners))
         object.__setattr__(self, "spinners", checked)
         for name in ("tau_nu_s", "alpha", "inertia_g_mm2", "mass_g"):
-            object.__setattr__(self, name, _check_positive(name, getattr(self, name)))
-        gap = _check_finite("min_gap_mm", self.min_gap_mm)
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
+        gap = finite("min_gap_mm", self.min_gap_mm)
         if gap < 0.0:
             raise ValueError(f"min_gap_mm must be >= 0, got {self.min_gap_mm!r}")
         object.__setattr__(self, "min_gap_mm", gap)
         if self.cutoff_mm is not None:
-            object.__setattr__(self, "cutoff_mm", _check_positive("cutoff_mm", self.cutoff_mm))
+            object.__setattr__(self, "cutoff_mm", positive("cutoff_mm", self.cutoff_mm))
         _check_spacing(checked, 2.0 * max_radius_mm() + gap)
 
     @property
@@ -290,7 +272,7 @@ def from_dict(data: Mapping[str, Any] | None) -> SimParams:
             raise ValueError(f"spinners must be a list of spinner mappings, got {raw!r}")
         kwargs["spinners"] = tuple(_build(Spinner, s, f"spinners.{i}") for i, s in enumerate(raw))
     elif spacing is not None:
-        kwargs["spinners"] = reference_spinners(_check_positive("spacing_mm", spacing))
+        kwargs["spinners"] = reference_spinners(positive("spacing_mm", spacing))
     for key, cls in _SECTIONS.items():
         if key in data:
             kwargs[key] = _build(cls, data.pop(key), key)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from spinner_lab.validate import finite, non_negative, positive
 
 from .special import h_minus1_plus_y1
 
@@ -60,30 +61,6 @@ _TABLE_PAD = 4  # grid steps beyond each end of the range (spline end effects)
 _TABLE_MAX_PASSES = 4
 
 
-def _finite(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
-
-
-def _positive(name: str, value: float) -> float:
-    v = _finite(name, value)
-    if v <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return v
-
-
-def _non_negative(name: str, value: float) -> float:
-    v = _finite(name, value)
-    if v < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-    return v
-
-
 @dataclass(frozen=True)
 class DriveFluid:
     """Drive and bath: f_hz (Hz), gamma_g (peak bath acceleration / g), rho_g_mm3
@@ -102,8 +79,8 @@ class DriveFluid:
 
     def __post_init__(self) -> None:
         for name in ("f_hz", "rho_g_mm3", "sigma_g_s2", "mu_g_mm_s", "g_mm_s2"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
-        object.__setattr__(self, "gamma_g", _non_negative("gamma_g", self.gamma_g))
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
+        object.__setattr__(self, "gamma_g", non_negative("gamma_g", self.gamma_g))
 
     @property
     def omega_rad_s(self) -> float:
@@ -152,8 +129,8 @@ def dispersion_roots(eps: float, beta: float) -> np.ndarray:
     Eigenvalues of the companion matrix, polished by two Newton steps, sorted by
     (real, imaginary) part. eps must be > 0 (else the degree drops), beta >= 0.
     """
-    eps = _positive("eps", eps)
-    beta = _non_negative("beta", beta)
+    eps = positive("eps", eps)
+    beta = non_negative("beta", beta)
     poly = _dispersion_poly(eps, beta)
     deriv = np.polyder(poly)
     roots = np.roots(poly)
@@ -236,7 +213,7 @@ class ForceTable:
 
     def scaled(self, factor: float) -> ForceTable:
         """The same table times ``factor`` (e.g. (gamma_new/gamma_old)^2, since F ~ gamma^2)."""
-        factor = _finite("factor", factor)
+        factor = finite("factor", factor)
         return ForceTable(
             self.r_min_mm,
             self.r_max_mm,
@@ -279,8 +256,8 @@ class PointSourceForce:
             mu_g_mm_s=mu_g_mm_s,
             g_mm_s2=g_mm_s2,
         )
-        self.alpha = _non_negative("alpha", alpha)
-        self.point_mass_g = _positive("point_mass_g", point_mass_g)
+        self.alpha = non_negative("alpha", alpha)
+        self.point_mass_g = positive("point_mass_g", point_mass_g)
         self.scales = wave_scales(self.inputs)
         self.k_c_per_mm = self.scales.k_c_per_mm
         self.wavelength_mm = self.scales.wavelength_mm
@@ -325,11 +302,11 @@ class PointSourceForce:
         interval midpoint in the range until the bound holds (ValueError if not).
         """
         start = time.perf_counter()
-        r_min = _positive("r_min_mm", r_min_mm)
-        r_max = _positive("r_max_mm", r_max_mm)
+        r_min = positive("r_min_mm", r_min_mm)
+        r_max = positive("r_max_mm", r_max_mm)
         if not r_max > r_min:
             raise ValueError(f"r_max_mm must be > r_min_mm, got {r_min_mm!r} .. {r_max_mm!r}")
-        rel_tol = _positive("rel_tol", rel_tol)
+        rel_tol = positive("rel_tol", rel_tol)
         # the propagating root has the largest |Re k| after the strongly damped k ~ -1/eps^2
         wave_length = 1.0 / (self.k_c_per_mm * float(np.sort(np.abs(self.roots.real))[-2]))
         # interior spline error ~ h^4 |F''''| / 384, |F''''| ~ max|F| / length^4, where the

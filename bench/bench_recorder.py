@@ -85,8 +85,10 @@ def run_publisher(duration_s: float) -> None:
     payloads = serialized_payloads()
     rclpy.init()
     node = Node("bench_publisher")
+    from spinner_lab.node_utils import DATA_QOS_DEPTH  # the history depth the project's nodes publish with
+
     pubs = {name: node.create_publisher(Image if "image" in name else Float64MultiArray, name,
-                                        QoSProfile(depth=10)) for name in TOPICS}
+                                        QoSProfile(depth=DATA_QOS_DEPTH)) for name in TOPICS}
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and min(p.get_subscription_count() for p in pubs.values()) < 1:
         rclpy.spin_once(node, timeout_sec=0.05)

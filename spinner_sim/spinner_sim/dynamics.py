@@ -100,18 +100,8 @@ def pair_distance_range_mm(params: SimParams) -> tuple[float, float]:
 
 
 def _table_grid(table: Any) -> tuple[float, float, np.ndarray]:
-    """(grid start mm, step mm, (n, 4) rows a3..a0 of the local cubics, t in [0, 1] per step) of a ForceTable.
-
-    Prefers a public ``coefficients`` attribute ((n, 4) rows); the private names are
-    those of the kernel's ForceTable (same package: (n, 4) ``_rows`` or (4, n) ``_coef``).
-    """
-    start = float(getattr(table, "grid_start_mm", table.r_min_mm))
-    for name, transpose in (("coefficients", False), ("_rows", False), ("_coef", True)):
-        coef = getattr(table, name, None)
-        if coef is not None:
-            coef = np.asarray(coef, dtype=float)
-            return start, float(table.step_mm), np.ascontiguousarray(coef.T if transpose else coef)
-    raise TypeError(f"{type(table).__name__} exposes no cubic coefficients for the compiled path")
+    """(grid start mm, step mm, (n, 4) rows a3..a0 of the local cubics, t in [0, 1] per step) of a ForceTable."""
+    return float(table.grid_start_mm), float(table.step_mm), np.ascontiguousarray(table.coefficients)
 
 
 def _complex(points_mm: np.ndarray) -> np.ndarray:

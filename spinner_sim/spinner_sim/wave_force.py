@@ -185,12 +185,22 @@ class ForceTable:
         self.step_mm = float(step_mm)
         # per interval the local cubic a3 t^3 + a2 t^2 + a1 t + a0, t in [0, 1]: rows (a3, a2, a1, a0)
         self._rows = np.ascontiguousarray(np.asarray(coef, dtype=float).T)
+        self._rows.setflags(write=False)
         self.n_nodes = self._rows.shape[0] + 1
         self._inv_step = 1.0 / self.step_mm
         self.max_abs_error = float(max_abs_error)
         self.max_abs_force = float(max_abs_force)
         self.max_rel_error_of_max = self.max_abs_error / self.max_abs_force if self.max_abs_force else 0.0
         self.build_time_s = float(build_time_s)
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """(n_nodes - 1, 4) read-only rows (a3, a2, a1, a0) of the cubic on each grid step.
+
+        On step k, r = grid_start_mm + (k + t) step_mm with t in [0, 1], F = a3 t^3 + a2 t^2 + a1 t + a0
+        (g mm/s^2); for compiled evaluators of the table.
+        """
+        return self._rows
 
     def __call__(self, r_mm: np.ndarray) -> np.ndarray:
         r = np.asarray(r_mm, dtype=float)

@@ -1,13 +1,13 @@
 """Shared phase helpers: trailing mean, folding, classification, bistable split."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from spinner_lab import phase_analysis as PA
+from spinner_lab.authors_data import bundled_data_dir
 
-DATA = Path(__file__).resolve().parents[4].parent / "shared" / "reference" / "SyncSpinners" / "DataCollection"
+DATA = bundled_data_dir()  # the project's copy of the authors' DataCollection (MIT, see its README)
 
 
 def test_trailing_mean_uses_a_shorter_window_at_the_start():
@@ -19,7 +19,6 @@ def test_trailing_mean_uses_a_shorter_window_at_the_start():
         PA.trailing_mean(v, 0)
 
 
-@pytest.mark.skipif(not DATA.is_dir(), reason="authors' data not available")
 def test_trailing_mean_reproduces_the_authors_smoothed_series():
     raw = np.loadtxt(DATA / "NonIdenticalTrials" / "phaselock_phase_raw.csv", delimiter=",", skiprows=1)
     smooth = np.loadtxt(DATA / "NonIdenticalTrials" / "phaselock_phase_smooth.csv", delimiter=",", skiprows=1)

@@ -139,6 +139,14 @@ def seconds_to_stamp(t_s: float) -> Time:
     return ns_to_stamp(round(t_s * 1e9))
 
 
+def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
+    """(the program's own arguments, ``--ros-args ...`` and everything after it)."""
+    if "--ros-args" not in argv:
+        return list(argv), []
+    i = argv.index("--ros-args")
+    return list(argv[:i]), list(argv[i:])
+
+
 def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | None = None) -> int:
     """Start rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly; return the exit code.
 

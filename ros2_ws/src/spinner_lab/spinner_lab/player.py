@@ -19,6 +19,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
+from spinner_lab.node_utils import split_ros_args
 from spinner_lab.playback import PlaybackClock, TopicSelection, parse_remap, select
 from spinner_lab.recorder import message_class
 from spinner_lab.ros_qos import to_rclpy
@@ -160,11 +161,10 @@ def run_player(args: argparse.Namespace, ros_args: list[str] | None = None) -> i
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``player``: options as ``spinner-lab replay``, then ``--ros-args ...``."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="player", description=__doc__.splitlines()[0])
     add_player_arguments(parser)
-    args = parser.parse_args(argv[: len(argv) - len(ros_args)])
+    args = parser.parse_args(own)
     try:
         return run_player(args, ["player", *ros_args])
     except (ValueError, FileNotFoundError) as exc:

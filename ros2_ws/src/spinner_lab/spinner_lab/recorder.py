@@ -28,6 +28,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from spinner_lab import __version__
+from spinner_lab.node_utils import split_ros_args
 from spinner_lab.ros_qos import from_rclpy, to_rclpy
 from spinner_lab.session import RUN_RECORD, QueuedWriter, SessionWriter, TopicInfo, adapt_subscription_qos
 from spinner_lab.session.schema import message_definition, type_hash
@@ -213,9 +214,7 @@ def run_recorder(args: argparse.Namespace, ros_args: list[str] | None = None) ->
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``recorder``: options as ``spinner-lab record``, then ``--ros-args ...``."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
-    own = argv[: len(argv) - len(ros_args)]
+    own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="recorder", description=__doc__.splitlines()[0])
     add_recorder_arguments(parser)
     args = parser.parse_args(own)

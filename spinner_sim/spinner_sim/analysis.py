@@ -200,6 +200,13 @@ def _mean_phase_task(task: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _sweep_spacings(base: SimParams, d_over_lambda: Sequence[float]) -> tuple[list[float], tuple[float, float]]:
+    """Spacings (mm) of the d/lambda values at the base drive, and the r range one shared table must cover."""
+    lam = wavelength_mm(base)
+    d_mm = [float(dl) * lam for dl in d_over_lambda]
+    return d_mm, sweep_r_range_mm(d_mm)
+
+
 def mean_phase_sweep(
     base: SimParams,
     d_over_lambda: Sequence[float],
@@ -215,9 +222,7 @@ def mean_phase_sweep(
     the free speed. Rows carry the mode of ``phase_analysis.classify``
     (``amplitude_death`` marks stopped pairs).
     """
-    lam = wavelength_mm(base)
-    d_mm = [float(dl) * lam for dl in d_over_lambda]
-    r_range = sweep_r_range_mm(d_mm)
+    d_mm, r_range = _sweep_spacings(base, d_over_lambda)
     tasks = [
         {
             "base": base,
@@ -268,9 +273,7 @@ def locking_band(
     Omega_1 is the base free speed, Omega_2 = Omega_1 + Delta Omega, phi(0) = 0, both
     start at their free speed (paper, Fig. 6g).
     """
-    lam = wavelength_mm(base)
-    d_mm = [float(dl) * lam for dl in d_over_lambda]
-    r_range = sweep_r_range_mm(d_mm)
+    d_mm, r_range = _sweep_spacings(base, d_over_lambda)
     tasks = [
         {
             "base": base,

@@ -47,7 +47,10 @@ def _observe(nodes: list, probe: Probe) -> dict[str, tuple]:
     try:
         assert probe.spin_until(lambda: len(probe.msgs["spinners/state"]) >= 3, 90.0), [
             n.stderr.read() if n.poll() is not None else "running" for n in nodes]
-        probe.spin_for(2.0)
+        # every node is up once each contract topic has appeared (a slow start, e.g. under load, is waited
+        # for; a topic that never appears leaves it missing and fails the comparison below)
+        probe.spin_until(lambda: CONTRACT <= set(_graph(probe)), 60.0)
+        probe.spin_for(1.0)
         return _graph(probe)
     finally:
         for n in nodes:

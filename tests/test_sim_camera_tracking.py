@@ -32,7 +32,8 @@ def test_tracker_matches_ground_truth_over_ten_simulated_minutes():
     try:
         # the tracker subscribes before the first frame is rendered
         assert probe.spin_until(lambda: probe.node.count_publishers("spinners/state") > 0, 30.0)
-        sim = start_node("spinner_sim", "sim_node", "-p", "real_time_factor:=30.0", "-p", "start_delay_s:=3.0",
+        sim = start_node("spinner_sim", "sim_node", "-p", "real_time_factor:=30.0", "-p", "start_delay_s:=1.0",
+                         "-p", "wait_for_subscribers:=[camera/image_raw]",
                          "-p", "width_px:=576",
                          "-p", "height_px:=240", "-p", f"frame_rate_hz:={FPS}", "-p", "noise_dn:=5.0",
                          "-p", "blur_px:=1.0")

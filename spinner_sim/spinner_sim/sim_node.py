@@ -130,8 +130,8 @@ class SimNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.pub_clock = None
         if self.v["publish_clock"]:
-            self.pub_clock = self.create_publisher(ClockMsg, "clock", QoSProfile(depth=10,
-                                                   reliability=ReliabilityPolicy.RELIABLE))
+            self.pub_clock = self.create_publisher(ClockMsg, "clock", QoSProfile(
+                depth=DATA_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(ShakerState, "shaker/state", self.on_shaker, 10)
         self.create_service(ResetSim, "sim/reset", self.on_reset)
         self.t0_ns = (time.time_ns() // 1_000_000_000) * 1_000_000_000
@@ -253,6 +253,7 @@ class SimNode(Node):
         start = time.perf_counter()
         img = self.renderer.render(poses, self.frame_index)
         self.renders_s.append(time.perf_counter() - start)
+        del self.renders_s[:-300]  # keep the recent render times only (diagnostics)
         if self.v["publish_raw"]:
             self.pub_image.publish(mono8_to_image(img, header))
         if self.v["publish_compressed"]:

@@ -19,10 +19,9 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-DATA_QOS_DEPTH = 100
-"""History depth of every data publisher of the topic contract (frames, states, shaker): a few
-seconds of messages, so that a briefly starved subscriber (recorder, tracker) catches up instead
-of losing messages, and so that the simulated and the real graph offer the same QoS."""
+from spinner_lab.session.qos import DATA_QOS_DEPTH
+
+__all__ = ["DATA_QOS_DEPTH"]  # re-exported: the nodes take it from here
 
 DIAG_OK = DiagnosticStatus.OK
 DIAG_WARN = DiagnosticStatus.WARN

@@ -21,7 +21,7 @@ import yaml
 
 from spinner_lab import __version__
 from spinner_lab.cli import CliError, Verb
-from spinner_lab.run_config import RunConfig, load
+from spinner_lab.run_config import RunConfig, from_dict, load
 from spinner_lab.run_nodes import process_specs, resolve_executables
 from spinner_lab.supervisor import Supervisor
 
@@ -156,11 +156,7 @@ class RunVerb(Verb):
         try:
             cfg = load(args.config)
             if args.duration_s is not None:
-                raw = cfg.to_dict()
-                raw["duration_s"] = args.duration_s
-                from spinner_lab.run_config import from_dict
-
-                cfg = from_dict(raw)
+                cfg = from_dict({**cfg.to_dict(), "duration_s": args.duration_s})
             session = args.out or default_session_dir(cfg)
             if session.exists() and any(session.iterdir()):
                 raise CliError(f"session directory {session} exists and is not empty")

@@ -141,17 +141,25 @@ def adapt_subscription_qos(offered: list[QosProfile], depth: int) -> QosProfile:
     )
 
 
+DATA_QOS_DEPTH = 100
+"""History depth of every data publisher of the topic contract (frames, states, shaker, clock) and
+of the player: a few seconds of messages, so that a briefly starved subscriber (recorder, tracker)
+catches up instead of losing messages, and the simulated and the real graph offer the same QoS.
+(DDS discovery does not carry a writer's depth, so recordings cannot tell the player.)"""
+
+
 def adapt_playback_qos(offered: list[QosProfile]) -> QosProfile:
     """The player's publisher QoS for a recorded topic: the recorded policies kept.
 
     Reliable unless every recorded publisher was best_effort; transient_local when every
-    recorded publisher was latched (late subscribers still get it), with the largest depth.
+    recorded publisher was latched (late subscribers still get it), with the largest depth recorded
+    (DATA_QOS_DEPTH when none was).
     """
     if not offered:
         return QosProfile()
     best_effort = all(p.reliability == "best_effort" for p in offered)
     latched = all(p.durability == "transient_local" for p in offered)
-    depth = max([p.depth for p in offered if p.depth > 0], default=10)
+    depth = max([p.depth for p in offered if p.depth > 0], default=DATA_QOS_DEPTH)
     return replace(
         QosProfile(),
         depth=depth,

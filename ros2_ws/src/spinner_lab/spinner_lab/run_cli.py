@@ -25,6 +25,10 @@ from spinner_lab.run_config import RunConfig, from_dict, load
 from spinner_lab.run_nodes import process_specs, resolve_executables
 from spinner_lab.supervisor import Supervisor
 
+DRAIN_S = 1.0
+"""Wall seconds between stopping one node and the next (sources first, recorder last), so the
+last frames still get measured and recorded."""
+
 
 def default_session_dir(cfg: RunConfig) -> Path:
     """``runs/<YYYYmmdd-HHMMSS>_<name>`` under the current directory."""
@@ -134,7 +138,7 @@ def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0) ->
     finally:
         if watcher is not None:
             watcher.close()
-        codes = supervisor.stop_all()
+        codes = supervisor.stop_all(drain_s=DRAIN_S)
         for s, handler in old.items():
             signal.signal(s, handler)
     bad = {n: c for n, c in codes.items() if c not in (0, -2, 130) and status == 0}

@@ -79,10 +79,19 @@ class Supervisor:
         except OSError:
             return ""
 
-    def stop_all(self, grace_s: float = 8.0) -> dict[str, int]:
-        """Stop every process, newest first; return each one's exit code."""
-        for name in reversed(list(self._procs)):
-            self._stop(self._procs[name], grace_s)
+    def stop_all(self, grace_s: float = 8.0, drain_s: float = 0.0) -> dict[str, int]:
+        """Stop every process, newest first; return each one's exit code.
+
+        ``drain_s`` is waited after each stop but the last, so that what the stopped process
+        sent just before (a last frame, its measurement) still reaches the processes after it.
+        """
+        names = list(reversed(list(self._procs)))
+        for i, name in enumerate(names):
+            proc = self._procs[name]
+            if proc.poll() is None:
+                self._stop(proc, grace_s)
+                if drain_s > 0 and i < len(names) - 1:
+                    time.sleep(drain_s)
         return {name: proc.returncode for name, proc in self._procs.items()}
 
     def stop(self, name: str, grace_s: float = 8.0) -> int:

@@ -49,3 +49,13 @@ def test_process_ignoring_sigint_is_terminated(tmp_path):
     t0 = time.monotonic()
     assert sup.stop("stubborn", grace_s=0.5) != 0
     assert time.monotonic() - t0 < 5.0
+
+
+def test_stop_all_waits_between_stops_so_the_last_messages_drain(tmp_path):
+    sup = Supervisor(tmp_path / "logs")
+    sup.start(_spec("first", SLEEPER))
+    sup.start(_spec("second", SLEEPER))
+    assert _wait_for(lambda: all("up" in (tmp_path / "logs" / f"{n}.log").read_text() for n in ("first", "second")))
+    t0 = time.monotonic()
+    assert sup.stop_all(grace_s=5.0, drain_s=1.0) == {"first": 0, "second": 0}
+    assert time.monotonic() - t0 >= 1.0  # one pause, between the two stops

@@ -149,7 +149,7 @@ class ShakerNode(Node):
             self._thread.start()
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"backend {v['backend']}, ceiling at {v['frequency_hz']} Hz: "
-                               f"{self.controller.config.ceiling.gamma_max_g(v['frequency_hz']):.3f} g")
+                               f"{self._ceiling_g(v['frequency_hz']):.3f} g")
 
     # --- commands --------------------------------------------------------------------------
     def on_set_drive(self, req: SetDrive.Request, resp: SetDrive.Response) -> SetDrive.Response:
@@ -160,11 +160,16 @@ class ShakerNode(Node):
                 ramp = abs(req.gamma_g - now_g) / req.ramp_time_s or None
             ok, reason = self.controller.set_drive(req.frequency_hz, req.gamma_g, ramp)
             self.controller.heartbeat()
-            f = req.frequency_hz if math.isfinite(req.frequency_hz) and req.frequency_hz > 0 else math.nan
-            resp.gamma_ceiling_g = float(self.controller.config.ceiling.gamma_max_g(f)) if f == f else math.nan
+            resp.gamma_ceiling_g = self._ceiling_g(req.frequency_hz)
         resp.accepted, resp.reason = bool(ok), reason
         (self.get_logger().info if ok else self.get_logger().warn)(f"set_drive: {reason}")
         return resp
+
+    def _ceiling_g(self, f_hz: float) -> float:
+        """The safety ceiling at ``f_hz`` (g); NaN for a frequency that is not a positive number."""
+        if not (math.isfinite(f_hz) and f_hz > 0):
+            return math.nan
+        return float(self.controller.config.ceiling.gamma_max_g(f_hz))
 
     def on_stop(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         with self._lock:
@@ -184,8 +189,7 @@ class ShakerNode(Node):
             blk = self.controller.last_block
             g = self.controller.config.calibration.to_g(blk.samples_v) if blk is not None else None
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.v["frame_id"])
-        ceiling = self.controller.config.ceiling.gamma_max_g(rec.frequency_hz) if rec.frequency_hz > 0 else math.nan
-        self.pub_state.publish(state_message(rec, header, float(ceiling), self.v["backend"]))
+        self.pub_state.publish(state_message(rec, header, self._ceiling_g(rec.frequency_hz), self.v["backend"]))
         self.last, self.updates = rec, self.updates + 1
         if g is not None:
             self._batch_accel(blk.start_sample, g, blk, header, rec.frequency_hz)

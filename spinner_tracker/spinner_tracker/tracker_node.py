@@ -13,6 +13,7 @@ All measuring is :class:`spinner_tracker.tracker.Tracker`; this module translate
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -90,8 +91,6 @@ def tracker_config(v: dict[str, Any], width_px: int, height_px: int) -> TrackerC
         changes["anchors_px"] = None
     if any(t != 0.0 for t in v["initial_theta_rad"]):
         changes["initial_theta_rad"] = tuple(v["initial_theta_rad"])
-    import dataclasses
-
     return dataclasses.replace(base, **changes)
 
 

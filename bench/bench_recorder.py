@@ -85,7 +85,7 @@ def run_publisher(duration_s: float) -> None:
     payloads = serialized_payloads()
     rclpy.init()
     node = Node("bench_publisher")
-    from spinner_lab.node_utils import DATA_QOS_DEPTH  # the history depth the project's nodes publish with
+    from spinner_common.node_utils import DATA_QOS_DEPTH  # the history depth the project's nodes publish with
 
     pubs = {name: node.create_publisher(Image if "image" in name else Float64MultiArray, name,
                                         QoSProfile(depth=DATA_QOS_DEPTH)) for name in TOPICS}

@@ -32,8 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 for sub in ("spinner_sim", "spinner_tracker", "ros2_ws/src/spinner_lab"):
     sys.path.insert(0, str(ROOT / sub))
 
-from spinner_lab.image_msgs import mono8_to_image  # noqa: E402
-from spinner_lab.node_utils import ns_to_stamp, stamp_to_ns  # noqa: E402
+from spinner_common.image_msgs import mono8_to_image  # noqa: E402
+from spinner_common.node_utils import ns_to_stamp, stamp_to_ns  # noqa: E402
 from spinner_lab.run_nodes import find_executable  # noqa: E402
 from spinner_sim.render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose  # noqa: E402
 from spinner_tracker.calibration import Calibration  # noqa: E402

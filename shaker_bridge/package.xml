@@ -7,9 +7,9 @@
   <maintainer email="lab-software@spinner-lab.org">Spinner lab software team</maintainer>
   <license>MIT</license>
 
+  <exec_depend>spinner_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>spinner_interfaces</exec_depend>
-  <exec_depend>spinner_lab</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

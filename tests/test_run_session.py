@@ -20,7 +20,7 @@ from probe import Probe
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosproc import start_node, stop
-from spinner_lab.node_utils import stamp_to_ns
+from spinner_common.node_utils import stamp_to_ns
 
 from spinner_interfaces.msg import SpinnerStateArray
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from probe import Probe
 from rosproc import start_node, stop
-from spinner_lab.node_utils import stamp_to_ns
+from spinner_common.node_utils import stamp_to_ns
 
 from spinner_interfaces.msg import ShakerState, SpinnerStateArray
 

@@ -10,8 +10,8 @@ from rcl_interfaces.srv import SetParameters
 from rosgraph_msgs.msg import Clock
 from rosproc import start_node, stop
 from sensor_msgs.msg import CameraInfo, Image
-from spinner_lab.image_msgs import image_to_mono8
-from spinner_lab.node_utils import stamp_to_ns
+from spinner_common.image_msgs import image_to_mono8
+from spinner_common.node_utils import stamp_to_ns
 
 from spinner_interfaces.msg import SpinnerStateArray
 from spinner_interfaces.srv import ResetSim

@@ -73,7 +73,7 @@ step="ROS prefix chain"
 "$VENV/bin/python" "$ROOT/tools/write_venv_setup.py" "$VENV" || fail "write_venv_setup.py failed"
 
 step="colcon build"
-ws_hash="$(cd "$ROOT" && find spinner_interfaces spinner_sim spinner_tracker shaker_bridge ros2_ws/src/spinner_lab \
+ws_hash="$(cd "$ROOT" && find spinner_interfaces spinner_common spinner_sim spinner_tracker shaker_bridge ros2_ws/src/spinner_lab \
   \( -name package.xml -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt -o -name '*.msg' \
      -o -name '*.srv' -o -path '*/resource/*' -o -path '*/scripts/*' -o -path '*/data/*' -o -path '*/config/*' \) -type f \
   -not -path '*/__pycache__/*' 2>/dev/null | sort | xargs sha256sum | sha256sum | cut -d' ' -f1)"

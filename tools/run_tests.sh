@@ -13,5 +13,7 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$((1 + $$ % 100))}"
 export MPLBACKEND=Agg
 echo "run_tests: ruff check"
 ruff check .
+echo "run_tests: lint-imports (the floors of docs/ARCHITECTURE.md)"
+lint-imports --no-cache
 echo "run_tests: pytest (ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
 python -m pytest "$@"

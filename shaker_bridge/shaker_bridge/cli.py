@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from spinner_lab.cli import CliError, Verb
+from spinner_common.verbs import CliError, Verb
 
 from shaker_bridge.backends import BACKEND_NAMES, DaqUnavailableError, make_backend
 from shaker_bridge.config import build_config

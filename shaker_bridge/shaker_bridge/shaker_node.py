@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from spinner_lab.node_utils import (
+from spinner_common.node_utils import (
     DATA_QOS_DEPTH,
     DIAG_ERROR,
     DIAG_OK,

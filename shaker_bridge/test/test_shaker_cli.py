@@ -3,7 +3,7 @@ import csv
 
 import pytest
 from shaker_bridge.cli import ShakerVerb, parse_injection
-from spinner_lab.cli import CliError
+from spinner_common.verbs import CliError
 
 REQUIRED = ["t_s", "state", "gamma_set_g", "gamma_meas_g", "gamma_true_g", "drive", "fault"]
 

@@ -2,7 +2,7 @@
 
 Units: mm, s, rad; torques normalised by tau_p = I Omega_n / tau_nu. Phase
 conventions (trailing mean over one revolution, folding into [0, pi/3], the
-classification) live in ``spinner_lab.phase_analysis``, shared with the session
+classification) live in ``spinner_common.phase``, shared with the session
 analyser. Sweeps run through :func:`spinner_sim.sweep.run_tasks` (local processes or
 Dask), one task per simulation, with identical results either way.
 """
@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from spinner_lab.phase_analysis import PhaseClass, classify, fold_phase, smooth_one_revolution
+from spinner_common.phase import PhaseClass, classify, fold_phase, smooth_one_revolution
 
 from .dynamics import SimResult, SpinnerModel, point_source_force
 from .geometry import max_radius_mm, pair_centres_mm, point_mass_g
@@ -99,7 +99,7 @@ def write_phase_series_csv(series: PhaseSeries, path: str | Path) -> None:
 
 
 def classify_result(result: SimResult) -> PhaseClass:
-    """``spinner_lab.phase_analysis.classify`` of a pair run.
+    """``spinner_common.phase.classify`` of a pair run.
 
     Smoothing window: one revolution at spinner 1's free speed; amplitude death: the
     mean |speed| over the last such revolution below 0.1 x the free speed.

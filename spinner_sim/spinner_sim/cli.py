@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from spinner_lab.cli import CliError, Verb
+from spinner_common.verbs import CliError, Verb
 
 from . import params as P
 

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from spinner_lab.validate import finite, positive
+from spinner_common.validate import finite, positive
 
 from .wave_force import ALPHA, G_MM_S2, MU_G_MM_S, RHO_G_MM3, SIGMA_G_S2
 

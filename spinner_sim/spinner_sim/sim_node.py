@@ -27,8 +27,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
-from spinner_lab.image_msgs import mono8_to_image, mono8_to_png
-from spinner_lab.node_utils import (
+from spinner_common.image_msgs import mono8_to_image, mono8_to_png
+from spinner_common.node_utils import (
     DATA_QOS_DEPTH,
     DIAG_OK,
     DIAG_WARN,

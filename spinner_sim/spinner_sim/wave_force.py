@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import CubicSpline
-from spinner_lab.validate import finite, non_negative, positive
+from spinner_common.validate import finite, non_negative, positive
 
 from .special import h_minus1_plus_y1
 

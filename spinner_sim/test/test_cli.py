@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from spinner_lab.cli import CliError
+from spinner_common.verbs import CliError
 from spinner_sim.cli import ForceProfileVerb, SimulateVerb, SweepVerb, TorqueMapVerb
 from spinner_sim.dynamics import point_source_force
 from spinner_sim.geometry import point_mass_g

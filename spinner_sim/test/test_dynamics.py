@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from spinner_lab.phase_analysis import fold_phase, revolution_window
+from spinner_common.phase import fold_phase, revolution_window
 from spinner_sim.analysis import classify_result, pair_params, wavelength_mm
 from spinner_sim.dynamics import SpinnerModel, centre_pairs, cutoff_error_bound
 from spinner_sim.geometry import lattice_centres_mm, rotate, skeleton_mm

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from spinner_lab.cli import CliError, Verb
+from spinner_common.verbs import CliError, Verb
 
 from spinner_tracker.config import TrackerConfig
 from spinner_tracker.sources import FrameSource, SourceUnavailable, open_source

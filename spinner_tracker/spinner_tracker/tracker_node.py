@@ -23,8 +23,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
-from spinner_lab.image_msgs import compressed_to_mono8, image_to_mono8, mono8_to_image
-from spinner_lab.node_utils import (
+from spinner_common.image_msgs import compressed_to_mono8, image_to_mono8, mono8_to_image
+from spinner_common.node_utils import (
     DATA_QOS_DEPTH,
     DIAG_ERROR,
     DIAG_OK,

@@ -3,7 +3,7 @@ import csv
 
 import cv2
 import pytest
-from spinner_lab.cli import CliError
+from spinner_common.verbs import CliError
 from spinner_tracker.cli import CSV_COLUMNS, TrackVerb
 from tracker_scenes import make_renderer, two_spinners
 

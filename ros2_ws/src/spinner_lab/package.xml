@@ -7,6 +7,7 @@
   <maintainer email="lab-software@spinner-lab.org">Spinner lab software team</maintainer>
   <license>MIT</license>
 
+  <exec_depend>spinner_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>spinner_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -1,4 +1,4 @@
-"""spinner_lab: the lab's bring-up (run, record, replay, analyse) and the shared helpers.
+"""spinner_lab: the top floor, the lab's bring-up: runs, recording, replay, analysis.
 
 The `spinner-lab` command lives here; every package contributes its own verbs
 through the ``spinner_lab.verbs`` entry-point group (see :mod:`spinner_lab.cli`).

@@ -15,8 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-
-from .phase_analysis import ANTI_PHASE_RAD, fold_phase, trailing_mean
+from spinner_common.phase import ANTI_PHASE_RAD, fold_phase, trailing_mean
 
 if TYPE_CHECKING:
     from .pair_analysis import PairResult, PairSeries, TrackingError

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from spinner_lab.cli import CliError, Verb
+from spinner_common.verbs import CliError, Verb
 
 
 def default_out_dir(path: Path | None) -> Path:

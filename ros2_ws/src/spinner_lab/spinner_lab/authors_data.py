@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from spinner_common.phase import ANTI_PHASE_RAD, split_bistable
 
 from .pair_analysis import AnalysisResult, PairResult, PairSeries, analyze_pair, write_outputs
-from .phase_analysis import ANTI_PHASE_RAD, split_bistable
 
 FPS = 3.0  # frames per second of the authors' recordings
 BISTABILITY = ("Bistability/bistability_timetraj_raw.csv", "Bistability/bistability_timetraj_smooth.csv")

@@ -1,12 +1,7 @@
-"""The ``spinner-lab`` command: one command, verbs contributed by packages.
+"""The ``spinner-lab`` command: gathers the verbs every package registers.
 
-A package adds a verb by subclassing :class:`Verb` and naming the class in its
-``setup.py`` under the entry-point group ``spinner_lab.verbs``::
-
-    entry_points={"spinner_lab.verbs": ["simulate = spinner_sim.cli:SimulateVerb"]}
-
-so that no package imports another one's internals to extend the command line
-(the way ros2cli gathers its verbs).
+Verbs subclass :class:`spinner_common.verbs.Verb` and are found through the
+``spinner_lab.verbs`` entry-point group, the way ros2cli gathers its verbs.
 """
 
 from __future__ import annotations
@@ -15,24 +10,7 @@ import argparse
 import sys
 from importlib.metadata import entry_points
 
-ENTRY_POINT_GROUP = "spinner_lab.verbs"
-
-
-class Verb:
-    """One sub-command. Subclasses set ``help`` and implement the two methods."""
-
-    help: str = ""
-
-    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        """Add this verb's options to its sub-parser."""
-
-    def main(self, args: argparse.Namespace) -> int:
-        """Run the verb; return the process exit code."""
-        raise NotImplementedError
-
-
-class CliError(Exception):
-    """A user-facing error: printed as one clear line, exit code 2, no traceback."""
+from spinner_common.verbs import ENTRY_POINT_GROUP, CliError, Verb
 
 
 def _broken_verb(name: str, exc: BaseException) -> type[Verb]:
@@ -93,18 +71,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"spinner-lab {args.verb}: interrupted", file=sys.stderr)
         return 130
-
-
-def run_verb(verb_cls: type[Verb], argv: list[str]) -> int:
-    """Parse ``argv`` for one verb and run it, as ``spinner-lab`` would (for tests and scripts)."""
-    verb = verb_cls()
-    parser = argparse.ArgumentParser(prog=f"spinner-lab {verb_cls.__name__}")
-    verb.add_arguments(parser)
-    try:
-        return int(verb.main(parser.parse_args(argv)) or 0)
-    except CliError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
 
 
 if __name__ == "__main__":

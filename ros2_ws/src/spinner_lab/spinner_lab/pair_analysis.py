@@ -2,7 +2,7 @@
 
 A :class:`PairSeries` is one record of a pair (a session, a simulated trajectory or
 one trial of the authors' data) on a uniform time axis; :func:`analyze_pair` applies
-the conventions of :mod:`spinner_lab.phase_analysis` (phi = theta_2 - theta_1,
+the conventions of :mod:`spinner_common.phase` (phi = theta_2 - theta_1,
 one-revolution trailing mean, folding into [0, pi/3], classification);
 :func:`write_outputs` writes ``phase.csv``, ``summary.yaml`` and the plots.
 Units: seconds, radians, rad/s.
@@ -18,8 +18,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-
-from .phase_analysis import (
+from spinner_common.phase import (
     SYMMETRY_PERIOD_RAD,
     BistableSplit,
     PhaseClass,

@@ -17,9 +17,9 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from spinner_common.node_utils import split_ros_args
 from std_srvs.srv import Trigger
 
-from spinner_lab.node_utils import split_ros_args
 from spinner_lab.playback import PlaybackClock, TopicSelection, parse_remap, select
 from spinner_lab.recorder import message_class
 from spinner_lab.ros_qos import to_rclpy

@@ -26,9 +26,9 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from spinner_common.node_utils import split_ros_args
 
 from spinner_lab import __version__
-from spinner_lab.node_utils import split_ros_args
 from spinner_lab.ros_qos import from_rclpy, to_rclpy
 from spinner_lab.session import RUN_RECORD, QueuedWriter, SessionWriter, TopicInfo, adapt_subscription_qos
 from spinner_lab.session.schema import message_definition, type_hash

@@ -18,9 +18,9 @@ from datetime import datetime
 from pathlib import Path
 
 import yaml
+from spinner_common.verbs import CliError, Verb
 
 from spinner_lab import __version__
-from spinner_lab.cli import CliError, Verb
 from spinner_lab.run_config import RunConfig, from_dict, load
 from spinner_lab.run_nodes import process_specs, resolve_executables
 from spinner_lab.supervisor import Supervisor

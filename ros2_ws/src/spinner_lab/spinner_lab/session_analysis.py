@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from spinner_common.phase import SYMMETRY_PERIOD_RAD
 
 from .authors_data import analyze_authors_csv, analyze_authors_data, is_authors_csv
 from .pair_analysis import (
@@ -36,7 +37,6 @@ from .pair_analysis import (
     tracking_error,
     write_outputs,
 )
-from .phase_analysis import SYMMETRY_PERIOD_RAD
 
 STATE_TOPIC = "spinners/state"
 TRUTH_TOPIC = "sim/ground_truth"

@@ -10,7 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from spinner_lab.cli import CliError, Verb
+from spinner_common.verbs import CliError, Verb
+
 from spinner_lab.session import format_info, recover, session_info
 from spinner_lab.session_options import add_player_arguments, add_recorder_arguments
 

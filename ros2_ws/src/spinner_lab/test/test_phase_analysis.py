@@ -4,8 +4,9 @@ import math
 
 import numpy as np
 import pytest
-from spinner_lab import phase_analysis as PA
 from spinner_lab.authors_data import bundled_data_dir
+
+from spinner_common import phase as PA
 
 DATA = bundled_data_dir()  # the project's copy of the authors' DataCollection (MIT, see its README)
 

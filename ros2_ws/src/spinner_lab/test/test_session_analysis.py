@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import yaml
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from spinner_common.phase import ANTI_PHASE_RAD, classify, fold_phase, trailing_mean
 from spinner_lab.analyze_cli import AnalyzeVerb
 from spinner_lab.authors_data import (
     analyze_authors_csv,
@@ -20,7 +21,6 @@ from spinner_lab.authors_data import (
     read_authors_csv,
     read_sweep,
 )
-from spinner_lab.phase_analysis import ANTI_PHASE_RAD, classify, fold_phase, trailing_mean
 from spinner_lab.session import QosProfile, SessionWriter, TopicInfo
 from spinner_lab.session.schema import message_definition
 from spinner_lab.session_analysis import analyze_session
@@ -454,7 +454,7 @@ def test_analyze_verb_reads_an_authors_csv(tmp_path, capsys):
 
 
 def test_analyze_verb_reports_bad_input_as_cli_error(tmp_path):
-    from spinner_lab.cli import CliError
+    from spinner_common.verbs import CliError
 
     with pytest.raises(CliError, match="no such file"):
         _run([str(tmp_path / "nothing"), "--out", str(tmp_path / "out")])

@@ -9,7 +9,7 @@ import time
 import pytest
 from rosbags.rosbag2 import Reader as RosbagsReader
 from session_fixtures import STRING, string_cdr, topic, write_session
-from spinner_lab.cli import CliError
+from spinner_common.verbs import CliError
 from spinner_lab.session import QueuedWriter, SessionReader, SessionWriter, recover, session_info
 from spinner_lab.session_cli import InfoVerb, RecoverVerb
 

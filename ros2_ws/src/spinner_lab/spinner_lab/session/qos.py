@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import yaml
+from spinner_common.qos import DATA_QOS_DEPTH
 
 INFINITE_NS = 9223372036854775807
 _INFINITE_SEC, _INFINITE_NSEC = divmod(INFINITE_NS, 1_000_000_000)
@@ -139,13 +140,6 @@ def adapt_subscription_qos(offered: list[QosProfile], depth: int) -> QosProfile:
         reliability="reliable" if reliable or not offered else "best_effort",
         durability="transient_local" if latched else "volatile",
     )
-
-
-DATA_QOS_DEPTH = 100
-"""History depth of every data publisher of the topic contract (frames, states, shaker, clock) and
-of the player: a few seconds of messages, so that a briefly starved subscriber (recorder, tracker)
-catches up instead of losing messages, and the simulated and the real graph offer the same QoS.
-(DDS discovery does not carry a writer's depth, so recordings cannot tell the player.)"""
 
 
 def adapt_playback_qos(offered: list[QosProfile]) -> QosProfile:

@@ -8,58 +8,24 @@ and converts between ROS stamps and integer nanoseconds in one place.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
 from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from spinner_lab.session.qos import DATA_QOS_DEPTH
+from spinner_common.params import ParamSpec
+from spinner_common.qos import DATA_QOS_DEPTH
 
-__all__ = ["DATA_QOS_DEPTH"]  # re-exported: the nodes take it from here
+__all__ = ["DATA_QOS_DEPTH", "ParamSpec"]  # re-exported: the nodes take them from here
 
 DIAG_OK = DiagnosticStatus.OK
 DIAG_WARN = DiagnosticStatus.WARN
 DIAG_ERROR = DiagnosticStatus.ERROR
 DIAG_STALE = DiagnosticStatus.STALE
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """One declared parameter: name, default, description and optional numeric range [lo, hi]."""
-
-    name: str
-    default: Any
-    description: str
-    lo: float | None = None
-    hi: float | None = None
-    read_only: bool = False
-
-    def descriptor(self) -> ParameterDescriptor:
-        """The ParameterDescriptor (with range) ROS tools show for this parameter."""
-        desc = ParameterDescriptor(name=self.name, description=self.description, read_only=self.read_only)
-        if self.lo is not None and self.hi is not None and not isinstance(self.default, bool):
-            if isinstance(self.default, int):
-                desc.integer_range = [IntegerRange(from_value=int(self.lo), to_value=int(self.hi), step=0)]
-            elif isinstance(self.default, float):
-                desc.floating_point_range = [FloatingPointRange(from_value=float(self.lo), to_value=float(self.hi))]
-        return desc
-
-    def check(self, value: Any) -> str | None:
-        """Why ``value`` is unacceptable, or None when it is fine (NaN and out-of-range refused)."""
-        if isinstance(value, float) and not math.isfinite(value):
-            return f"{self.name} must be finite, got {value}"
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            if self.lo is not None and value < self.lo:
-                return f"{self.name} = {value} is below its minimum {self.lo}"
-            if self.hi is not None and value > self.hi:
-                return f"{self.name} = {value} is above its maximum {self.hi}"
-        return None
 
 
 def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:

@@ -78,7 +78,8 @@ ws_hash="$(cd "$ROOT" && find spinner_interfaces spinner_common spinner_sim spin
      -o -name '*.srv' -o -path '*/resource/*' -o -path '*/scripts/*' -o -path '*/data/*' -o -path '*/config/*' \) -type f \
   -not -path '*/__pycache__/*' 2>/dev/null | sort | xargs sha256sum | sha256sum | cut -d' ' -f1)"
 ws_hash="$ws_hash-$req_hash"
-if ! stamp_ok colcon "$ws_hash" || [ ! -f "$WS/install/setup.bash" ]; then
+# the workspace keeps its own stamp (install/ belongs to this checkout, the venv may be shared)
+if [ ! -f "$WS/install/.bootstrap_stamp" ] || [ "$(cat "$WS/install/.bootstrap_stamp")" != "$ws_hash" ]; then
   echo "bootstrap: building the colcon workspace in ros2_ws/"
   (
     set +u
@@ -91,7 +92,7 @@ if ! stamp_ok colcon "$ws_hash" || [ ! -f "$WS/install/setup.bash" ]; then
       -DBUILD_TESTING=OFF -Wno-dev > "$WS/log/bootstrap_colcon.log" 2>&1 \
       || { tail -40 "$WS/log/bootstrap_colcon.log" >&2; exit 1; }
   ) || fail "colcon build failed (full log: ros2_ws/log/bootstrap_colcon.log)"
-  stamp_set colcon "$ws_hash"
+  echo "$ws_hash" > "$WS/install/.bootstrap_stamp"
 fi
 step=""
 echo "bootstrap: ready. In a shell: source ros2_ws/install/setup.bash"

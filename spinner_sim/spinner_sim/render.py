@@ -9,8 +9,14 @@ screen.
 
 Fast path: the static scene (background times illumination field, glare) is
 precomputed once; per frame only each spinner's bounding ROI is rasterised
-(supersampled rows, exact horizontal coverage), blurred, and added; then one
+(supersampled rows, exact horizontal coverage), blurred, and blended in; then one
 full-frame Gaussian noise draw and the conversion to uint8.
+
+Realism (:mod:`spinner_sim.realism`, optional): the bath's caustics from the
+model's own waves at each exposure's bath phase (each spinner's wave Laplacian is
+precomputed once on a body-frame grid and warped to its pose per frame), camera
+shake, lamp flicker, rim glints and the meniscus highlight. A frame's bath is
+given by a :class:`~spinner_sim.realism.BathState` (drive and time).
 """
 
 from __future__ import annotations
@@ -24,7 +30,16 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from spinner_sim.geometry import max_radius_mm
 from spinner_sim.outlines import DESIGNS, load_outline
+from spinner_sim.params import Drive, SimParams
+from spinner_sim.realism import RIM_SPACING_MM, BathState, CameraRealism, Exposure, exposure, specular_spots
+
+WAVE_GRID_PER_WAVELENGTH = 24
+"""Body-frame wave grid points per wavelength (bilinear warping then errs by < 1 %)."""
+WAVE_REACH_DECAY_LENGTHS = 6.0
+"""Waves farther than this many viscous decay lengths (plus the spinner's radius) from a centre
+are dropped: there they are below 1e-3 of their height at the rim (55 mm at 90 Hz)."""
 
 
 @dataclass
@@ -159,6 +174,30 @@ class Occluder:
         self.polygon_mm = poly
 
 
+@dataclass
+class Shadow:
+    """A soft dark disc cast on the scene (e.g. a magnet below the bath): centre and radius in lab mm.
+
+    The picture under it is multiplied by 1 - ``depth`` (0 .. 1) inside the disc, with
+    an edge blurred by ``edge_mm`` (Gaussian sigma).
+    """
+
+    centre_mm: tuple[float, float]
+    radius_mm: float
+    depth: float = 0.6
+    edge_mm: float = 0.1
+
+    def __post_init__(self) -> None:
+        if len(self.centre_mm) != 2 or not all(math.isfinite(c) for c in self.centre_mm):
+            raise ValueError(f"centre_mm: must be two finite numbers, got {self.centre_mm!r}")
+        if not (math.isfinite(self.radius_mm) and self.radius_mm > 0):
+            raise ValueError(f"radius_mm: must be finite and > 0, got {self.radius_mm!r}")
+        if not (math.isfinite(self.depth) and 0 <= self.depth <= 1):
+            raise ValueError(f"depth: must be in [0, 1], got {self.depth!r}")
+        if not (math.isfinite(self.edge_mm) and self.edge_mm > 0):
+            raise ValueError(f"edge_mm: must be finite and > 0, got {self.edge_mm!r}")
+
+
 def body_to_lab(outline_mm: np.ndarray, centre_mm: Sequence[float], theta_rad: float) -> np.ndarray:
     """Rotate a body-frame polygon by theta (CCW) and translate it to the centre (mm)."""
     c, s = math.cos(theta_rad), math.sin(theta_rad)
@@ -211,26 +250,31 @@ def _seed_for(seed: int, frame_index: int, stream: int) -> np.random.SeedSequenc
 
 
 class FrameRenderer:
-    """Renders frames of posed spinners; deterministic for (style.seed, frame_index).
+    """Renders frames of posed spinners; deterministic for (style.seed, frame_index, bath).
 
-    One instance is not thread-safe (it reuses a noise buffer and seeds OpenCV's
-    per-thread RNG); use one renderer per thread.
+    ``realism`` (default: none) adds the camera effects of :mod:`spinner_sim.realism`;
+    the waves need a frame's :class:`~spinner_sim.realism.BathState`. ``model``
+    gives the fluid, alpha and inertia of the waves (default: the reference
+    :class:`~spinner_sim.params.SimParams`). One instance is not thread-safe (it
+    reuses a noise buffer and seeds OpenCV's per-thread RNG); use one renderer per thread.
     """
 
-    def __init__(self, camera: CameraModel | None = None, style: SceneStyle | None = None) -> None:
+    def __init__(self, camera: CameraModel | None = None, style: SceneStyle | None = None,
+                 realism: CameraRealism | None = None, model: SimParams | None = None) -> None:
         self.camera = camera if camera is not None else CameraModel()
         self.style = style if style is not None else SceneStyle()
+        self.realism = realism if realism is not None else CameraRealism()
+        self.model = model if model is not None else SimParams()
         h, w = self.camera.height_px, self.camera.width_px
         self.illumination = self._illumination_field()
         st = self.style
-        static = st.gain * st.background_dn * self.illumination
-        if st.glare:
-            static = static + st.gain * self._glare_field()
-        self._static = (static + 0.5).astype(np.float32)  # +0.5: round on the uint8 cast
-        self._contrast = (st.gain * (st.spinner_dn - st.background_dn) * self.illumination).astype(np.float32)
+        self._bath = (st.gain * st.background_dn * self.illumination).astype(np.float32)
+        self._glare = (st.gain * self._glare_field()).astype(np.float32) if st.glare else None
+        self._spinner = (st.gain * st.spinner_dn * self.illumination).astype(np.float32)
         self._noise = np.empty((h, w), np.float32)
         self._outline_cache: dict[tuple[str, int], np.ndarray] = {}
         self._pad_px = math.ceil(4.0 * st.blur_px) + 2
+        self._wave_grids: dict[tuple[float, str, int], tuple[np.ndarray, float]] = {}
 
     def _illumination_field(self) -> np.ndarray:
         """Relative illumination (mean about 1) over the image, (H, W) float64."""
@@ -271,9 +315,18 @@ class FrameRenderer:
             centres = centres + rng.normal(0.0, self.style.jitter_mm, centres.shape)
         return centres
 
-    def _add_polygon(self, img: np.ndarray, poly_px: np.ndarray, contrast: np.ndarray | None,
+    def exposure(self, frame_index: int, bath: BathState | None) -> Exposure:
+        """The frame's exposure: bath phase, wave factor, lamp brightness, image shift (seeded per frame)."""
+        return exposure(self.realism, bath, np.random.default_rng(_seed_for(self.style.seed, frame_index, 2)))
+
+    def centres_px(self, poses: Sequence[SpinnerPose], frame_index: int, bath: BathState | None = None) -> np.ndarray:
+        """Where the drawn centres appear in this frame's image (incl. jitter and camera shake), (N, 2) px."""
+        shift = np.asarray(self.exposure(frame_index, bath).shift_px)
+        return self.camera.lab_to_px(self.centres_mm(poses, frame_index)) + shift
+
+    def _add_polygon(self, img: np.ndarray, poly_px: np.ndarray, target: np.ndarray | None,
                      dn: float | None = None) -> None:
-        """Blend one polygon into img inside its (padded, clipped) bounding ROI."""
+        """Blend one polygon into img inside its (padded, clipped) bounding ROI: img -> img + cov (target - img)."""
         h, w = img.shape
         pad = self._pad_px
         u0 = max(math.floor(poly_px[:, 0].min()) - pad, 0)
@@ -286,23 +339,123 @@ class FrameRenderer:
         if self.style.blur_px > 0:
             cov = cv2.GaussianBlur(cov, (0, 0), self.style.blur_px, borderType=cv2.BORDER_REPLICATE)
         roi = img[v0:v1, u0:u1]
-        if contrast is not None:
-            roi += cov * contrast[v0:v1, u0:u1]
+        if target is not None:
+            roi += cov * (target[v0:v1, u0:u1] - roi)
         else:  # opaque object: replace by dn * illumination
-            target = self.style.gain * dn * self.illumination[v0:v1, u0:u1] + 0.5
-            roi += cov * (target.astype(np.float32) - roi)
+            roi += cov * ((self.style.gain * dn * self.illumination[v0:v1, u0:u1]).astype(np.float32) - roi)
 
-    def render(self, poses: Sequence[SpinnerPose], frame_index: int = 0,
-               occluders: Sequence[Occluder] = ()) -> np.ndarray:
-        """One mono8 frame (H, W) uint8 of the posed spinners (plus optional occluders)."""
-        img = self._static.copy()
+    def _wave_grid(self, frequency_hz: float, design: str, chirality: int) -> tuple[np.ndarray, float]:
+        """One spinner's body-frame grid of nabla^2 H at 1 g (1/mm) and its step (mm), cached per frequency."""
+        from spinner_sim.wavefield import SourceKernel, body_laplacian_grid
+
+        key = (round(frequency_hz, 2), design, chirality)
+        if key not in self._wave_grids:
+            model = self.model.replace(drive=Drive(key[0], 1.0))
+            kernel = SourceKernel(model)
+            step = kernel.wavelength_mm / WAVE_GRID_PER_WAVELENGTH
+            diagonal = math.hypot(self.camera.width_px, self.camera.height_px) / self.camera.px_per_mm
+            radius = min(diagonal, WAVE_REACH_DECAY_LENGTHS * kernel.decay_length_mm + max_radius_mm(design))
+            self._wave_grids[key] = (body_laplacian_grid(model, design, chirality, step, radius), step)
+        return self._wave_grids[key]
+
+    def _bath_picture(self, poses: Sequence[SpinnerPose], centres: np.ndarray, bath: BathState | None,
+                      exp: Exposure) -> np.ndarray:
+        """The lit bath bottom seen through the surface: reflectance x illumination x caustic factor."""
+        if bath is None or exp.wave_factor == 0 or not poses:
+            return self._bath.copy()
+        h, w = self.camera.height_px, self.camera.width_px
+        total = np.zeros((h, w, 2), np.float32)
+        # pixel (u, v) of this frame shows the lab point px_to_lab((u, v) - shift)
+        to_lab = np.linalg.inv(self.camera._matrix())
+        origin = np.asarray(self.camera.image_centre_px) + np.asarray(exp.shift_px)
+        for pose, centre in zip(poses, centres, strict=True):
+            grid, step = self._wave_grid(bath.frequency_hz, pose.design, pose.chirality)
+            n = (grid.shape[0] - 1) // 2
+            c, s = math.cos(pose.theta_rad), math.sin(pose.theta_rad)
+            to_body = np.array([[c, s], [-s, c]]) @ to_lab  # px offsets -> body mm
+            to_grid = np.array([[1.0, 0.0], [0.0, -1.0]]) @ to_body / step  # body mm -> (col, row) offsets
+            offset = to_grid @ (-origin) + np.array([n, n]) + to_grid @ (
+                self.camera._matrix() @ (np.asarray(self.camera.centre_mm) - centre))
+            warp = np.hstack([to_grid, offset[:, None]]).astype(np.float64)
+            total += cv2.warpAffine(grid, warp, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                    borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        rotor = exp.wave_factor * complex(math.cos(exp.phase_rad), math.sin(exp.phase_rad))
+        kappa = self.realism.caustic_mm
+        factor = 1.0 - np.float32(kappa * rotor.real) * total[..., 0] + np.float32(kappa * rotor.imag) * total[..., 1]
+        np.maximum(factor, 0.0, out=factor)
+        return self._bath * factor
+
+    def _add_specular(self, img: np.ndarray, poses: Sequence[SpinnerPose], centres: np.ndarray,
+                      exp: Exposure) -> None:
+        """Rim glints and meniscus highlights: samples splatted per spinner and blurred to a spot width."""
+        cam = self.camera
+        sigma = max(self.style.blur_px, 0.7)
+        spacing_px = RIM_SPACING_MM * cam.px_per_mm
+        scale = math.sqrt(2.0 * math.pi) * sigma * spacing_px  # a line of samples peaks at their value
+        pad = math.ceil(4 * sigma) + 2
+        h, w = img.shape
+        for pose, centre in zip(poses, centres, strict=True):
+            pts, values = specular_spots(self.realism, pose.design, pose.chirality, centre, pose.theta_rad,
+                                         exp.phase_rad)
+            if not len(values):
+                continue
+            uv = cam.lab_to_px(pts) + np.asarray(exp.shift_px)
+            u0, v0 = max(math.floor(uv[:, 0].min()) - pad, 0), max(math.floor(uv[:, 1].min()) - pad, 0)
+            u1, v1 = min(math.ceil(uv[:, 0].max()) + pad + 1, w), min(math.ceil(uv[:, 1].max()) + pad + 1, h)
+            if u1 <= u0 + 1 or v1 <= v0 + 1:
+                continue
+            patch = np.zeros((v1 - v0, u1 - u0), np.float32)
+            x, y = uv[:, 0] - u0, uv[:, 1] - v0
+            i, j = np.floor(x).astype(np.intp), np.floor(y).astype(np.intp)
+            fx, fy = x - i, y - j
+            ok = (i >= 0) & (j >= 0) & (i + 1 < patch.shape[1]) & (j + 1 < patch.shape[0])
+            a = (values * scale * self.style.gain)[ok]
+            i, j, fx, fy = i[ok], j[ok], fx[ok], fy[ok]
+            for di, dj, wgt in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy),
+                                (1, 1, fx * fy)):
+                np.add.at(patch, (j + dj, i + di), a * wgt)
+            img[v0:v1, u0:u1] += cv2.GaussianBlur(patch, (0, 0), sigma)
+
+    def _apply_shadow(self, img: np.ndarray, shadow: Shadow, shift_px: tuple[float, float]) -> None:
+        cu, cv = self.camera.lab_to_px(shadow.centre_mm) + np.asarray(shift_px)
+        r_px, e_px = shadow.radius_mm * self.camera.px_per_mm, shadow.edge_mm * self.camera.px_per_mm
+        h, w = img.shape
+        reach = r_px + 4 * e_px + 1
+        u0, v0 = max(math.floor(cu - reach), 0), max(math.floor(cv - reach), 0)
+        u1, v1 = min(math.ceil(cu + reach) + 1, w), min(math.ceil(cv + reach) + 1, h)
+        if u1 <= u0 or v1 <= v0:
+            return
+        v, u = np.mgrid[v0:v1, u0:u1].astype(np.float32)
+        d = np.hypot(u - cu, v - cv) - r_px
+        inside = 0.5 * (1.0 - np.tanh(d / (1.2 * e_px)))  # ~ erf edge of sigma e_px
+        img[v0:v1, u0:u1] *= 1.0 - shadow.depth * inside
+
+    def render(self, poses: Sequence[SpinnerPose], frame_index: int = 0, occluders: Sequence[Occluder] = (),
+               bath: BathState | None = None, shadows: Sequence[Shadow] = ()) -> np.ndarray:
+        """One mono8 frame (H, W) uint8 of the posed spinners (plus optional occluders and shadows).
+
+        ``bath`` (drive and nominal time of the frame) drives the realism's waves,
+        strobe, shake and flicker; without it the bath is flat and still.
+        """
+        exp = self.exposure(frame_index, bath)
         centres = self.centres_mm(poses, frame_index)
+        img = self._bath_picture(poses, centres, bath, exp)
+        shift = np.asarray(exp.shift_px)
         for pose, centre in zip(poses, centres, strict=True):
             body = self._outline(pose.design, pose.chirality)
-            poly_px = self.camera.lab_to_px(body_to_lab(body, centre, pose.theta_rad))
-            self._add_polygon(img, poly_px, self._contrast)
+            poly_px = self.camera.lab_to_px(body_to_lab(body, centre, pose.theta_rad)) + shift
+            self._add_polygon(img, poly_px, self._spinner)
+        if self._glare is not None:
+            img += self._glare
+        if self.realism.has_glints:
+            self._add_specular(img, poses, centres, exp)
         for occ in occluders:
-            self._add_polygon(img, self.camera.lab_to_px(occ.polygon_mm), None, occ.dn)
+            self._add_polygon(img, self.camera.lab_to_px(occ.polygon_mm) + shift, None, occ.dn)
+        for shadow in shadows:
+            self._apply_shadow(img, shadow, exp.shift_px)
+        if exp.brightness != 1.0:
+            img *= np.float32(exp.brightness)
+        img += np.float32(0.5)  # round on the uint8 cast
         if self.style.noise_dn > 0:
             cv2.setRNGSeed(int(_seed_for(self.style.seed, frame_index, 0).generate_state(1)[0] & 0x7FFFFFFF))
             cv2.randn(self._noise, 0.0, float(self.style.noise_dn))

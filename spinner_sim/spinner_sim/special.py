@@ -41,7 +41,7 @@ import math
 import numpy as np
 from scipy import special as sp
 
-__all__ = ["h1_minus_y1", "h_minus1_plus_y1"]
+__all__ = ["h0_minus_y0", "h1_minus_y1", "h_minus1_plus_y1"]
 
 _TWO_OVER_PI = 2.0 / math.pi
 
@@ -71,6 +71,17 @@ del _k
 # Asymptotic coefficients binom(1/2, k) (2k)! for k = 1 .. _ASYMPTOTIC_TERMS (DLMF 11.6.1).
 _ASYMPTOTIC_COEF = np.array([sp.binom(0.5, k) * math.factorial(2 * k) for k in range(1, _ASYMPTOTIC_TERMS + 1)])
 
+# Order 0 (for the wave height, K_0 = H_0 - Y_0), in u = -z^2/4 (DLMF 11.2.1, 10.2.2, 10.8.2):
+#   H_0(z) = (z/2) sum_k u^k / Gamma(k+3/2)^2,   J_0(z) = sum_k u^k / (k!)^2,
+#   Y_0(z) = (2/pi) ln(z/2) J_0(z) - (2/pi) sum_k psi(k+1) u^k / (k!)^2;
+# asymptotically K_0(z) ~ (2/pi) sum_{k>=0} binom(-1/2, k) (2k)! z^{-2k-1} (DLMF 11.6.1, nu = 0).
+_k = np.arange(_SERIES_TERMS, dtype=float)
+_H0_COEF = np.exp(-2.0 * sp.gammaln(_k + 1.5))
+_J0_COEF = np.exp(-2.0 * sp.gammaln(_k + 1.0))
+_Y0_PSI_COEF = sp.digamma(_k + 1.0) * _J0_COEF
+del _k
+_ASYMPTOTIC_COEF_0 = np.array([sp.binom(-0.5, k) * math.factorial(2 * k) for k in range(_ASYMPTOTIC_TERMS + 1)])
+
 _LAGUERRE_FEW = np.polynomial.laguerre.laggauss(_LAGUERRE_NODES_FEW)
 _LAGUERRE_NEAR = np.polynomial.laguerre.laggauss(_LAGUERRE_NODES_NEAR)
 _LAGUERRE_FAR = np.polynomial.laguerre.laggauss(_LAGUERRE_NODES_FAR)
@@ -95,14 +106,13 @@ def _remainder_series(z: np.ndarray) -> np.ndarray:
     return h1 - y1 - _TWO_OVER_PI
 
 
-def _remainder_laplace(z: np.ndarray) -> np.ndarray:
-    """K_1(z) - 2/pi by Gauss-Laguerre on a rotated path (Re z >= 0, |z| > ~3).
+def _laplace_rotated(z: np.ndarray, integrand) -> np.ndarray:
+    """(2/pi) int_0^inf e^{-tau} integrand((tau/z)^2) dtau (Re z >= 0, |z| > ~3) by Gauss-Laguerre.
 
-    In tau = z t the integrand is e^{-tau} (sqrt(1 + (tau/z)^2) - 1). The path is
-    the ray tau = x e^{i theta}/cos(theta) with theta ~ ph(z)/2 (rounded to a
-    multiple of _THETA_STEP; any theta in (ph z - pi/2, pi/2) gives the same
-    integral), so that the weight becomes e^{-x} e^{-i x tan(theta)} and the
-    branch points tau = +-i z stay about 45 degrees away from the path. The
+    The path is the ray tau = x e^{i theta}/cos(theta) with theta ~ ph(z)/2
+    (rounded to a multiple of _THETA_STEP; any theta in (ph z - pi/2, pi/2) gives
+    the same integral), so that the weight becomes e^{-x} e^{-i x tan(theta)} and
+    the branch points tau = +-i z stay about 45 degrees away from the path. The
     factor e^{-i x tan(theta)} is folded into the quadrature weights once per theta.
     """
     out = np.empty_like(z)
@@ -120,10 +130,18 @@ def _remainder_laplace(z: np.ndarray) -> np.ndarray:
         weights = weights * np.exp(-1j * nodes * math.tan(theta))
         q = np.multiply.outer(1.0 / z[sel], nodes * ray)
         q *= q
-        g = q / (np.sqrt(1.0 + q) + 1.0)
         # einsum rather than a BLAS product: no thread start-up for these small matrices
-        out[sel] = (_TWO_OVER_PI * ray) * np.einsum("ij,j->i", g, weights)
+        out[sel] = (_TWO_OVER_PI * ray) * np.einsum("ij,j->i", integrand(q), weights)
     return out
+
+
+def _remainder_laplace(z: np.ndarray) -> np.ndarray:
+    """K_1(z) - 2/pi = (2z/pi) int_0^inf e^{-zt} (sqrt(1 + t^2) - 1) dt (Re z >= 0, |z| > ~3).
+
+    In tau = z t the integrand is e^{-tau} (sqrt(1 + (tau/z)^2) - 1), written
+    q / (sqrt(1 + q) + 1) with q = (tau/z)^2 to avoid cancellation.
+    """
+    return _laplace_rotated(z, lambda q: q / (np.sqrt(1.0 + q) + 1.0))
 
 
 def _remainder_asymptotic(z: np.ndarray) -> np.ndarray:
@@ -200,3 +218,63 @@ def h_minus1_plus_y1(z: np.ndarray) -> np.ndarray:
     arr = _as_complex_array(z)
     flat = arr.ravel()
     return (-_remainder(flat)).reshape(arr.shape)
+
+
+def _k0_series(z: np.ndarray) -> np.ndarray:
+    """K_0(z) = H_0(z) - Y_0(z) from the power series (any phase; meant for |z| <= 5)."""
+    half = 0.5 * z
+    u = -half * half
+    h0 = half * _horner(_H0_COEF, u)
+    y0 = _TWO_OVER_PI * (np.log(half) * _horner(_J0_COEF, u) - _horner(_Y0_PSI_COEF, u))
+    return h0 - y0
+
+
+def _k0_right_half(z: np.ndarray) -> np.ndarray:
+    """K_0(z) for Re z >= 0 and |z| > _SERIES_MAX_ABS: asymptotic series or Laplace integral.
+
+    K_0(z) = (2/pi) int_0^inf e^{-zt} / sqrt(1 + t^2) dt (DLMF 11.5.2, nu = 0), i.e.
+    (1/z) (2/pi) int_0^inf e^{-tau} (1 + (tau/z)^2)^{-1/2} dtau.
+    """
+    out = np.empty_like(z)
+    big = np.abs(z) >= _ASYMPTOTIC_MIN_ABS
+    if np.any(big):
+        zb = z[big]
+        out[big] = _TWO_OVER_PI / zb * _horner(_ASYMPTOTIC_COEF_0, 1.0 / (zb * zb))
+    mid = ~big
+    if np.any(mid):
+        out[mid] = _laplace_rotated(z[mid], lambda q: 1.0 / np.sqrt(1.0 + q)) / z[mid]
+    return out
+
+
+def h0_minus_y0(z: np.ndarray) -> np.ndarray:
+    """Struve H_0(z) minus Bessel Y_0(z) (K_0 of DLMF §11.2) for complex z: the point-source wave height.
+
+    Same methods and branch as h1_minus_y1: series for |z| <= 5, for Re z >= 0 the
+    Laplace integral (|z| < 40) or the asymptotic series, and for Re z < 0 the
+    connection formula from H_0(-z) = -H_0(z) and Y_0(z e^{+-i pi}) = Y_0(z) +- 2i J_0(z)
+    (DLMF 11.4, 10.11.2), with w = -z:
+        K_0(z) = -K_0(w) - 2i H^(2)_0(w)   for Im z >= 0,
+        K_0(z) = -K_0(w) + 2i H^(1)_0(w)   for Im z < 0.
+    K_0 has a logarithmic singularity at 0 (ValueError there, and for non-finite z);
+    d K_0 / dz = H_{-1}(z) + Y_1(z) (h_minus1_plus_y1).
+    """
+    arr = np.asarray(z, dtype=complex) + 0.0  # + 0.0 turns Im z = -0.0 into +0.0 (upper side of the cut)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("z must be finite (no NaN or inf)")
+    if np.any(arr == 0):
+        raise ValueError("z = 0 is the logarithmic singularity of H_0 - Y_0")
+    flat = arr.ravel()
+    out = np.empty_like(flat)
+    small = np.abs(flat) <= _SERIES_MAX_ABS
+    if np.any(small):
+        out[small] = _k0_series(flat[small])
+    right = ~small & (flat.real >= 0.0)
+    if np.any(right):
+        out[right] = _k0_right_half(flat[right])
+    left = ~small & (flat.real < 0.0)
+    if np.any(left):
+        zl = flat[left]
+        w = -zl
+        wave = np.where(zl.imag >= 0.0, -2j * sp.hankel2(0, w), 2j * sp.hankel1(0, w))
+        out[left] = wave - _k0_right_half(w)
+    return out.reshape(arr.shape)

@@ -43,6 +43,7 @@ __all__ = [
     "PointSourceForce",
     "WaveScales",
     "dispersion_roots",
+    "mode_denominators",
     "wave_force_scale_g_mm_s2",
     "wave_scales",
 ]
@@ -137,6 +138,16 @@ def dispersion_roots(eps: float, beta: float) -> np.ndarray:
     for _ in range(2):
         roots = roots - np.polyval(poly, roots) / np.polyval(deriv, roots)
     return roots[np.lexsort((roots.imag, roots.real))]
+
+
+def mode_denominators(roots: np.ndarray, eps: float, beta: float) -> np.ndarray:
+    """D_p = 1 + beta/(3 k_p^2) + (4/3) i eps / k_p + (4/3) eps^2 k_p, the denominator of each root's term.
+
+    The same for the wave height (the paper writes 3 D_p) and the force; 3 k_p D_p = P'(k_p), the
+    derivative of the dispersion polynomial at the root.
+    """
+    k = np.asarray(roots, dtype=complex)
+    return 1.0 + beta / (3.0 * k**2) + (4.0 / 3.0) * 1j * eps / k + (4.0 / 3.0) * eps**2 * k
 
 
 def wave_force_scale_g_mm_s2(
@@ -276,8 +287,7 @@ class PointSourceForce:
         self.beta = self.scales.beta
         self.roots = dispersion_roots(self.eps, self.beta)
         k = self.roots
-        denominators = 1.0 + self.beta / (3.0 * k**2) + (4.0 / 3.0) * 1j * self.eps / k + (4.0 / 3.0) * self.eps**2 * k
-        self._weights = k / denominators
+        self._weights = k / mode_denominators(k, self.eps, self.beta)
         self._arg_scale = -k * self.k_c_per_mm  # z_p = -k_p k_c r
         self.f_wave_g_mm_s2 = wave_force_scale_g_mm_s2(
             alpha=self.alpha,

@@ -10,6 +10,8 @@ Pipeline per spinner and frame:
    70 % of the spinner's contrast above the local background (the ROI border
    median). Inside the body ``w`` = 1 whatever the lighting, so glare on the body
    and the ring light's gradient barely matter; edges keep sub-pixel weights.
+   Only the body's own region (the largest with w > 0.5, grown by
+   ``BODY_MARGIN_PX``) is kept: a neighbour's arm or a detached highlight drops out.
 2. Centre: centroid of ``w`` (the centroid of a three-fold symmetric body is its
    symmetry centre).
 3. Polar resampling of ``w`` about the centre (radii 1 px apart, ``N_PHI``
@@ -23,7 +25,10 @@ Pipeline per spinner and frame:
 5. Refinement, seeded by the coarse angle (within +/- 60 degrees of the answer):
    ``"profile"``: angular-profile phase fit, Newton's method on
    ``J(d) = Re sum_{k in 3..K step 3} C_k exp(i k d)`` with the cross-spectrum
-   ``C_k = sum_r r conj(T[r, k]) F[r, k]`` against the template spectrum T;
+   ``C_k = sum_r r conj(T[r, k]) F[r, k]`` against the template spectrum T, then
+   the robust registration of the polar samples against the template's
+   (:mod:`spinner_tracker.polar_registration`: rotation and centre by reweighted
+   least squares; glints, highlights, shadows and other intruders get no weight);
    ``"ecc"``: OpenCV rigid (Euclidean) ECC registration of ``w`` against the
    template ROI, started from the coarse rotation (findTransformECC updates its
    angle through asin, so the seed matters); ``"moment"``: no refinement.
@@ -44,6 +49,8 @@ import cv2
 import numpy as np
 
 from spinner_tracker.detection import SATURATED_DN
+from spinner_tracker.glints import glint_votes
+from spinner_tracker.polar_registration import PolarTemplate, Registration, on_screen_rotation
 
 PERIOD_RAD = 2.0 * math.pi / 3.0
 """The angle is known modulo this (three-fold symmetry)."""
@@ -52,6 +59,8 @@ N_PHI = 512
 K_MAX = 18
 """Highest angular harmonic used (multiples of 3 from 3 to K_MAX)."""
 METHODS = ("profile", "ecc", "moment")
+BODY_MARGIN_PX = 3
+"""Pixels around the body's region (w > 0.5) kept in the soft foreground."""
 
 
 def wrap_period(angle_rad: float, period_rad: float = PERIOD_RAD) -> float:
@@ -76,6 +85,10 @@ class RoiObservation:
     weights: np.ndarray
     """The soft foreground ``w`` of the ROI (float32)."""
     centre_in_roi: tuple[float, float]
+    polar: np.ndarray | None = None
+    """``w`` on the polar grid about ``centre_in_roi`` (radii, N_PHI) float32."""
+    glints: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0))
+    """Glint pixels' outward edge-normal azimuths (rad) and excess brightness (DN): votes for the lamp."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +100,8 @@ class AngleResult:
     match: float
     """Normalised cross-correlation of the 3-fold spectra, in [-1, 1] (1 = identical shape)."""
     converged: bool
+    registration: Registration | None = None
+    """The robust polar registration ("profile"): centre offset, kept share of the edge, standard error."""
 
 
 class RoiGeometry:
@@ -127,14 +142,34 @@ def soft_foreground(crop: np.ndarray, background_dn: float, contrast_dn: float) 
     return np.clip(w, 0.0, 1.0, out=w)
 
 
-def polar_spectrum(w: np.ndarray, geometry: RoiGeometry, cx: float, cy: float) -> np.ndarray:
-    """Radius-weighted angular Fourier coefficients r F[r, k], k = 0..K_MAX, of ``w`` about (cx, cy)."""
-    polar = cv2.remap(
-        w, geometry.dx + np.float32(cx), geometry.dy + np.float32(cy), cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_CONSTANT, borderValue=0,
-    )
+def body_only(w: np.ndarray) -> np.ndarray:
+    """``w`` with everything outside the largest region of w > 0.5 (grown by BODY_MARGIN_PX) set to 0."""
+    count, labels, stats, _ = cv2.connectedComponentsWithStats((w > 0.5).astype(np.uint8), connectivity=8)
+    if count <= 2:
+        return w
+    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    keep = cv2.dilate((labels == largest).astype(np.uint8), _BODY_KERNEL)
+    return w * keep
+
+
+_BODY_KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * BODY_MARGIN_PX + 1, 2 * BODY_MARGIN_PX + 1))
+
+
+def polar_samples(w: np.ndarray, geometry: RoiGeometry, cx: float, cy: float) -> np.ndarray:
+    """``w`` resampled on the polar grid about (cx, cy): (radii, N_PHI) float32."""
+    return cv2.remap(w, geometry.dx + np.float32(cx), geometry.dy + np.float32(cy), cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+
+def spectrum_of(polar: np.ndarray, geometry: RoiGeometry) -> np.ndarray:
+    """Radius-weighted angular Fourier coefficients r F[r, k], k = 0..K_MAX, of polar samples."""
     parts = (polar @ geometry.basis).astype(np.float64)
     return (parts[:, : K_MAX + 1] + 1j * parts[:, K_MAX + 1 :]) * geometry.radii_px[:, None]
+
+
+def polar_spectrum(w: np.ndarray, geometry: RoiGeometry, cx: float, cy: float) -> np.ndarray:
+    """Radius-weighted angular Fourier coefficients r F[r, k], k = 0..K_MAX, of ``w`` about (cx, cy)."""
+    return spectrum_of(polar_samples(w, geometry, cx, cy), geometry)
 
 
 def observe(
@@ -145,13 +180,15 @@ def observe(
     if cropped is None:
         return None
     crop, u0, v0 = cropped
-    w = soft_foreground(crop, border_median(crop), contrast_dn)
+    background = border_median(crop)
+    w = body_only(soft_foreground(crop, background, contrast_dn))
     moments = cv2.moments(w)
     area = moments["m00"]
     if area <= 0.0:
         return None
     cx, cy = moments["m10"] / area, moments["m01"] / area
-    spectrum = polar_spectrum(w, geometry, cx, cy)
+    polar = polar_samples(w, geometry, cx, cy)
+    spectrum = spectrum_of(polar, geometry)
     mu3 = np.sum(geometry.radii_px**3 * np.conj(spectrum[:, 3]))
     power = np.sum(np.abs(spectrum[:, 1:]) ** 2, axis=0)
     symmetry = float(power[2::3].sum() / max(power.sum(), 1e-30))
@@ -159,7 +196,8 @@ def observe(
     return RoiObservation(
         u_px=u0 + cx, v_px=v0 + cy, area_px=area, spectrum=spectrum,
         mu3_angle_rad=float(np.angle(mu3)) / 3.0, symmetry=symmetry,
-        saturated_fraction=saturated, weights=w, centre_in_roi=(cx, cy),
+        saturated_fraction=saturated, weights=w, centre_in_roi=(cx, cy), polar=polar,
+        glints=glint_votes(crop, w, background, contrast_dn),
     )
 
 
@@ -230,9 +268,32 @@ class SpinnerTemplate:
         self._count = 1
         self._max_count = max(1, int(template_frames))
         self.spectrum = first.spectrum
+        assert first.polar is not None
+        self.polar = PolarTemplate(first.polar, geometry.radii_px, template_frames)
+        self._first_pending = True
 
-    def accumulate(self, obs: RoiObservation, delta_rad: float) -> None:
-        """Add a trusted observation, de-rotated by its fitted angle, to the mean spectrum."""
+    def body_centre(self, obs: RoiObservation, result: AngleResult) -> tuple[float, float]:
+        """The body's centre in the ROI: the sampling centre corrected by the registration's offset."""
+        if result.registration is None:
+            return obs.centre_in_roi
+        fit = result.registration
+        du, dv = on_screen_rotation(fit.delta_rad) @ np.asarray(fit.eps_px)
+        return obs.centre_in_roi[0] - du, obs.centre_in_roi[1] - dv
+
+    def accumulate(self, obs: RoiObservation, result: AngleResult) -> None:
+        """Add a trusted observation, de-rotated by its fitted angle, to the mean spectrum and polar template.
+
+        The first call (the very frame the template was made from) adds nothing.
+        """
+        if self._first_pending:
+            self._first_pending = False
+            return
+        delta_rad = result.delta_rad
+        if result.registration is not None:
+            about_body = None
+            if not self.polar.full:
+                about_body = polar_samples(obs.weights, self.geometry, *self.body_centre(obs, result))
+            self.polar.accumulate(about_body, result.registration)
         if self._count >= self._max_count:
             return
         k = np.arange(K_MAX + 1, dtype=np.float64)
@@ -240,15 +301,20 @@ class SpinnerTemplate:
         self._count += 1
         self.spectrum = self._sum / self._count
 
-    def measure(self, obs: RoiObservation, method: str) -> AngleResult:
-        """Angle of ``obs`` relative to this template, modulo 120 degrees."""
+    def measure(self, obs: RoiObservation, method: str, lamp_azimuth_rad: float | None = None) -> AngleResult:
+        """Angle of ``obs`` relative to this template, modulo 120 degrees (``lamp_azimuth_rad``: see glints.py)."""
         coarse = wrap_period(obs.mu3_angle_rad - self.mu3_angle_rad)
         if method == "moment":
             _, match, _ = fit_profile_phase(self.spectrum, obs.spectrum, coarse)
             return AngleResult(coarse, coarse, match, True)
         if method == "profile":
             delta, match, converged = fit_profile_phase(self.spectrum, obs.spectrum, coarse)
-            return AngleResult(wrap_period(delta), coarse, match, converged)
+            if obs.polar is None:
+                return AngleResult(wrap_period(delta), coarse, match, converged)
+            self.polar.update_reference(lamp_azimuth_rad)
+            fit = self.polar.register(obs.polar, wrap_period(delta + self.polar.reference_rad), lamp_azimuth_rad)
+            return AngleResult(wrap_period(fit.delta_rad - self.polar.reference_rad), coarse, match,
+                               converged and fit.converged, fit)
         if method == "ecc":
             delta, ok = ecc_rotation(self.weights, self.centre_in_roi, obs.weights, obs.centre_in_roi, coarse)
             _, match, _ = fit_profile_phase(self.spectrum, obs.spectrum, delta)

@@ -14,11 +14,15 @@ Statuses (strings, as written to CSV and messages):
 - ``REACQUIRED``: the first trusted measurement after COASTING or LOST (theta is
   trusted; ``unwrap_reset`` tells whether the branch was known across the gap).
 
-Quality is the smallest of three scores, each 1 for a clean spinner and 0 far
+Quality is the smallest of five scores, each 1 for a clean spinner and 0 far
 from it: the normalised cross-correlation of the three-fold spectra with the
 template (``match``, 1 = identical shape), the share of angular power in
 multiples of three (``symmetry``: occlusion and glare break the three-fold
-symmetry) and the area relative to the template.
+symmetry), the area relative to the template, and two of the robust pose fit
+(:mod:`spinner_tracker.polar_registration`): the share of the edge it kept
+(``kept``: what it rejected was not the spinner) and its residual sigma over the
+usual one (``misfit``: the image is noisier, blurred or altered where it was not
+rejected). A frame that is too poor thus says so before its angle goes wrong.
 """
 
 from __future__ import annotations
@@ -55,8 +59,16 @@ class QualityThresholds:
     """Relative area change that still scores 1 (blur and noise change the area a little)."""
     area_zero: float = 0.15
     """Relative area change that scores 0."""
-    glare_saturated_fraction: float = 0.02
+    glare_saturated_fraction: float = 0.05
     """Saturated share of the ROI above the template's that flags glare."""
+    kept_zero: float = 0.75
+    """Kept share of the pose fit's edge samples that scores 0 ..."""
+    kept_one: float = 0.92
+    """... and 1."""
+    misfit_one: float = 1.6
+    """Residual sigma of the pose fit over its usual one that still scores 1 ..."""
+    misfit_zero: float = 3.0
+    """... and 0."""
     quality_ok: float = 0.5
     quality_min: float = 0.1
 
@@ -73,6 +85,10 @@ class QualityThresholds:
             raise ValueError("quality.area_tolerance must be in [0, quality.area_zero)")
         if not self.quality_min <= self.quality_ok:
             raise ValueError("quality.quality_min must not exceed quality.quality_ok")
+        if not 0.0 <= self.kept_zero < self.kept_one <= 1.0:
+            raise ValueError("quality.kept_zero must be below quality.kept_one, both in [0, 1]")
+        if not 1.0 <= self.misfit_one < self.misfit_zero:
+            raise ValueError("quality.misfit_one must be >= 1 and below quality.misfit_zero")
 
 
 @dataclass(frozen=True)
@@ -89,12 +105,16 @@ def assess(
     saturated_excess: float,
     converged: bool,
     limits: QualityThresholds,
+    kept_share: float = 1.0,
+    misfit_ratio: float = 1.0,
 ) -> QualityVerdict:
-    """Quality score and flags of one measurement."""
+    """Quality score and flags of one measurement (``kept_share`` and ``misfit_ratio``: the pose fit's)."""
     q_match = ramp(match, limits.match_zero, limits.match_one)
     q_sym = ramp(symmetry, limits.symmetry_zero, limits.symmetry_one)
     area_change = abs(area_ratio - 1.0)
     q_area = 1.0 - ramp(area_change, limits.area_tolerance, limits.area_zero)
+    q_fit = min(ramp(kept_share, limits.kept_zero, limits.kept_one),
+                1.0 - ramp(misfit_ratio, limits.misfit_one, limits.misfit_zero))
     flags = []
     if saturated_excess > limits.glare_saturated_fraction:
         flags.append("glare")
@@ -102,4 +122,4 @@ def assess(
         flags.append("occluded")
     if not converged:
         flags.append("no_fit")
-    return QualityVerdict(min(q_match, q_sym, q_area), tuple(flags))
+    return QualityVerdict(min(q_match, q_sym, q_area, q_fit), tuple(flags))

@@ -31,6 +31,7 @@ from spinner_tracker.angle import (
 )
 from spinner_tracker.config import TrackerConfig
 from spinner_tracker.detection import AnchorSet, Blob, FrameCheck, find_blobs
+from spinner_tracker.glints import LampDirection
 from spinner_tracker.outline import OutlineCheck, check_against_outline, load_outline_csv
 from spinner_tracker.quality import TRUSTED, Status, assess
 from spinner_tracker.speed import SpeedEstimator
@@ -107,6 +108,7 @@ class Tracker:
         self.last_check: FrameCheck | None = None
         self.last_t_s: float | None = None
         self.warnings: list[str] = []
+        self.lamp = LampDirection()
 
     def _create_spinners(self) -> None:
         assert self.anchors.anchors_px is not None
@@ -155,10 +157,14 @@ class Tracker:
             obs = observe(image, template.geometry, obs.u_px, obs.v_px, template.contrast_dn)
         if obs is None:
             return self._coast(spinner, t_s, ("edge",))
-        result = template.measure(obs, self.config.method)
+        self.lamp.update(*obs.glints)
+        result = template.measure(obs, self.config.method, self.lamp.azimuth_rad)
+        fit = result.registration
+        noise = template.polar.noise_sigma
         verdict = assess(result.match, obs.symmetry, obs.area_px / template.area_px,
                          obs.saturated_fraction - template.saturated_fraction, result.converged,
-                         self.config.quality)
+                         self.config.quality, fit.inlier_share if fit else 1.0,
+                         fit.residual_sigma / noise if fit and noise else 1.0)
         limits = self.config.quality
         if verdict.quality < limits.quality_min:
             return self._coast(spinner, t_s, verdict.flags, obs)
@@ -167,7 +173,7 @@ class Tracker:
         trusted = verdict.quality >= limits.quality_ok and not verdict.flags
         if trusted:
             spinner.angle.accept(unwrapped, t_s)
-            template.accumulate(obs, result.delta_rad)
+            template.accumulate(obs, result)
             if spinner.status in (Status.COASTING, Status.LOST) and not first:
                 spinner.status = Status.REACQUIRED
             else:

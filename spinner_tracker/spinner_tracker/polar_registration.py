@@ -1,0 +1,300 @@
+"""Robust rigid registration of a spinner's polar samples against its own template.
+
+The observation's soft foreground, sampled on the polar grid about its centroid
+c (``angle.polar_samples``), is modelled as the template's, rotated by delta and
+seen from a centre that is off the body's by eps (image px, template frame):
+
+    P(r, phi) = T(r, phi - delta) + eps . grad T(r, phi - delta),
+    grad T . eps = (eps . e) dT/dr + (eps . e') dT/dpsi / r,
+    e(psi) = (cos psi, -sin psi), e'(psi) = (-sin psi, -cos psi)   (image axes, v down),
+
+and (delta, eps_u, eps_v) are fitted by iteratively reweighted least squares with
+Tukey's biweight (c = 4.685 robust sigmas) over the template's edge band (where
+the template changes; elsewhere a sample carries no information about the pose).
+What is not the spinner's diffuse body (a glint on its rim, a meniscus highlight,
+a magnet's shadow, a neighbour's arm, an occluder) differs from the template and
+gets no weight, wherever it sits; what is left of the edge (``inlier_share``) and
+the fit's own standard error (``sigma_rad``) say how much to trust the angle.
+The body's centre is b = c - M(delta) eps with M(delta) the on-screen rotation.
+
+The template is kept eight times oversampled in angle (trigonometric
+interpolation of its samples), so that shifting it by any delta is a linear
+interpolation with negligible error; the first trusted frames are averaged into
+it (de-rotated about their fitted centres, each sample weighted by its fit
+weight), which halves its noise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+OVERSAMPLE = 8
+"""Angular oversampling of the template (trigonometric interpolation)."""
+TUKEY_C = 4.685
+"""Tukey biweight constant, in robust standard deviations (95 % efficiency for Gaussian noise)."""
+BAND_GRADIENT = 0.01
+"""A sample is in the edge band where the template changes by more than this per px."""
+BAND_GROW = (2, 6)
+"""The band grown by this many samples (radius, angle), so that it covers the edge at any nearby pose."""
+ITERATIONS = 5
+"""IRLS iterations per linearisation (two linearisations)."""
+SECTORS = 24
+"""Angular sectors of the robust start."""
+MAX_DROPPED = 8
+"""The robust start tries dropping every run of up to this many neighbouring sectors."""
+STEP_TOL_RAD = 3e-5
+"""Converged when the last rotation step is below this (rad, ~0.002 degrees) ..."""
+STEP_TOL_PX = 1e-2
+"""... and the centre step below this (px)."""
+LAMP_HALF_WIDTH = math.radians(15.0)
+"""Edges facing the lamp within this angle are left out of the fit (rad)."""
+SCREEN_SIGMAS = 3.0
+"""A template frame's sample farther than this many noise sigmas from the frames' median is left out."""
+SIGMA_FLOOR = 0.01
+"""Least robust sigma of the residuals (units of the soft foreground), against zero-noise frames."""
+
+
+@dataclass(frozen=True)
+class Registration:
+    """A fitted pose: rotation (rad, CCW on screen), centre offset eps (px, template frame), the share of
+    the edge band's samples kept (weight > 0; 1 = nothing rejected), the standard error of delta (rad),
+    the robust sigma of the residuals and whether the iterations converged."""
+
+    delta_rad: float
+    eps_px: tuple[float, float]
+    inlier_share: float
+    sigma_rad: float
+    residual_sigma: float
+    converged: bool
+    weights: np.ndarray
+    """Fit weight of each band sample (in the order of ``PolarTemplate.band_indices``)."""
+    band: tuple[np.ndarray, np.ndarray]
+    """(radius index, angle index) of the band samples used."""
+
+
+def on_screen_rotation(delta_rad: float) -> np.ndarray:
+    """M(delta): the on-screen counter-clockwise rotation in image axes (u right, v down)."""
+    c, s = math.cos(delta_rad), math.sin(delta_rad)
+    return np.array([[c, s], [-s, c]])
+
+
+class PolarTemplate:
+    """A spinner's template on the polar grid, oversampled in angle, with its derivatives and edge band."""
+
+    def __init__(self, polar: np.ndarray, radii_px: np.ndarray, max_frames: int):
+        self.radii_px = np.asarray(radii_px, dtype=np.float64)
+        self.n_phi = polar.shape[1]
+        self._first = polar.astype(np.float32)
+        self._frames: list[np.ndarray] | None = [self._first]
+        self._max_frames = max(1, int(max_frames))
+        self._sigmas: list[float] = []
+        self.noise_sigma: float | None = None
+        """Median robust sigma of the residuals of the trusted fits so far (None before the first)."""
+        self.reference_rad = 0.0
+        """Rotation of the first frame against the finished template (its glints and highlights left out)."""
+        self._reference_lamp: float | None = None
+        self._reference_stale = False
+        self.reference_known = False
+        self._mean = self._frames[0].astype(np.float64)
+        self._build()
+
+    def _build(self) -> None:
+        spec = np.fft.rfft(self._mean, axis=1)
+        k = np.arange(spec.shape[1])
+        fine = self.n_phi * OVERSAMPLE
+        self.t = np.fft.irfft(spec, n=fine, axis=1) * OVERSAMPLE
+        self.t_psi = np.fft.irfft(1j * k * spec, n=fine, axis=1) * OVERSAMPLE
+        self.t_r = np.gradient(self.t, axis=0)
+        coarse = (np.abs(self.t_r) + np.abs(self.t_psi) / self.radii_px[:, None])[:, ::OVERSAMPLE]
+        band = coarse > BAND_GRADIENT
+        gr, gp = BAND_GROW
+        grown = band.copy()
+        for d in range(1, gr + 1):
+            grown[d:] |= band[:-d]
+            grown[:-d] |= band[d:]
+        wide = grown.copy()
+        for d in range(1, gp + 1):
+            wide |= np.roll(grown, d, axis=1) | np.roll(grown, -d, axis=1)
+        self.band = wide
+        self._band_rows, self._band_cols = np.nonzero(wide)
+
+    def band_indices(self, delta_rad: float) -> tuple[np.ndarray, np.ndarray]:
+        """(radius, angle) indices of the observation's samples in the template's band rotated by delta."""
+        shift = round(delta_rad * self.n_phi / (2.0 * math.pi))
+        return self._band_rows, (self._band_cols + shift) % self.n_phi
+
+    def _linearise(self, rows: np.ndarray, cols: np.ndarray, delta_rad: float) -> tuple[np.ndarray, np.ndarray]:
+        """Template values and the Jacobian (d/d delta, d/d eps_u, d/d eps_v) at the samples for rotation delta."""
+        fine = self.n_phi * OVERSAMPLE
+        pos = (cols * OVERSAMPLE - delta_rad * fine / (2.0 * math.pi)) % fine
+        k0 = pos.astype(np.intp) % fine
+        f = pos - np.floor(pos)
+        k1 = (k0 + 1) % fine
+        t, t_psi, t_r = (arr[rows, k0] + f * (arr[rows, k1] - arr[rows, k0]) for arr in (self.t, self.t_psi, self.t_r))
+        psi = cols * (2.0 * math.pi / self.n_phi) - delta_rad
+        cos, sin = np.cos(psi), np.sin(psi)
+        inv_r = 1.0 / self.radii_px[rows]
+        jac = np.stack([-t_psi, cos * t_r - sin * t_psi * inv_r, -sin * t_r - cos * t_psi * inv_r])
+        return t, jac
+
+    def register(self, polar: np.ndarray, seed_rad: float, avoid_azimuth_rad: float | None = None) -> Registration:
+        """Fit (delta, eps) of the observation's polar samples, starting from rotation ``seed_rad`` and eps = 0.
+
+        Start: least median of squares over angular sectors (``SECTORS``): the linearised
+        fit is solved without each run of up to ``MAX_DROPPED`` neighbouring sectors and
+        the solution whose median sector misfit is least is kept, so that an intruder
+        on a side of the body cannot drag the pose along. Then Tukey IRLS from there
+        (cut: ``TUKEY_C`` times the larger of that misfit and ``noise_sigma``, the
+        residual sigma of this template's earlier trusted fits), relinearised once.
+        ``avoid_azimuth_rad``: the lamp's direction (``glints.LampDirection``); edges whose
+        outward normal is within ``LAMP_HALF_WIDTH`` of it are left out.
+        """
+        rows, cols = self.band_indices(seed_rad)
+        observed = polar[rows, cols].astype(np.float64)
+        sector = cols * SECTORS // self.n_phi
+        t, jac = self._linearise(rows, cols, seed_rad)
+        base = np.array([seed_rad, 0.0, 0.0])
+        live = ((t > 0.02) & (t < 0.98)) | ((observed > 0.02) & (observed < 0.98))  # not clipped in both
+        prior = np.ones_like(observed)
+        if avoid_azimuth_rad is not None:
+            prior[self._facing(rows, cols, seed_rad, avoid_azimuth_rad)] = 0.0
+            live &= prior > 0
+        start, scale = self._sector_start(observed - t, jac, sector, live)
+        pose = base + start
+        sigma = scale
+        weights = np.ones_like(observed)
+        residual = observed - t
+        normal = np.eye(3)
+        converged = False
+        for outer in range(2):
+            if outer:
+                t, jac = self._linearise(rows, cols, float(pose[0]))
+                base = np.array([pose[0], 0.0, 0.0])
+            cut = TUKEY_C * max(scale if self.noise_sigma is None else self.noise_sigma, SIGMA_FLOOR)
+            for _ in range(ITERATIONS):
+                residual = observed - t - (pose - base) @ jac
+                u = residual / cut
+                weights = np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0) * prior
+                wj = jac * weights
+                normal = wj @ jac.T
+                try:
+                    step = np.linalg.solve(normal, wj @ residual)
+                except np.linalg.LinAlgError:
+                    break
+                pose = pose + step
+                small = abs(step[0]) < STEP_TOL_RAD and np.abs(step[1:]).max() < STEP_TOL_PX
+                converged = outer == 1 and small
+                if small:
+                    break
+        kept = live & (weights > 0)
+        sigma = max(1.4826 * float(np.median(np.abs(residual[kept]))) if kept.any() else math.inf, SIGMA_FLOOR)
+        try:
+            sigma_rad = math.sqrt(max(float(np.linalg.inv(normal)[0, 0]), 0.0)) * sigma
+        except np.linalg.LinAlgError:
+            sigma_rad = math.inf
+        share = float(np.count_nonzero(weights) / max(np.count_nonzero(prior), 1))
+        return Registration(float(pose[0]), (float(pose[1]), float(pose[2])), share, sigma_rad, sigma,
+                            converged, weights, (rows, cols))
+
+    def _facing(self, rows: np.ndarray, cols: np.ndarray, delta_rad: float, azimuth_rad: float) -> np.ndarray:
+        """Band samples on edges whose outward normal (on screen, for rotation delta) faces ``azimuth_rad``."""
+        fine = self.n_phi * OVERSAMPLE
+        k = np.round((cols * OVERSAMPLE - delta_rad * fine / (2.0 * math.pi)) % fine).astype(np.intp) % fine
+        t_r, t_psi = self.t_r[rows, k], self.t_psi[rows, k] / self.radii_px[rows]
+        phi = cols * (2.0 * math.pi / self.n_phi)
+        # grad w on screen = t_r (cos phi, sin phi) + t_psi / r (-sin phi, cos phi); the outward normal is -grad w
+        nx = -(t_r * np.cos(phi) - t_psi * np.sin(phi))
+        ny = -(t_r * np.sin(phi) + t_psi * np.cos(phi))
+        off = np.angle(np.exp(1j * (np.arctan2(ny, nx) - azimuth_rad)))
+        return (np.abs(off) < LAMP_HALF_WIDTH) & (np.hypot(nx, ny) > BAND_GRADIENT)
+
+    @staticmethod
+    def _sector_start(residual: np.ndarray, jac: np.ndarray, sector: np.ndarray,
+                      live: np.ndarray) -> tuple[np.ndarray, float]:
+        """Least-median-of-squares start over sectors: (pose step, robust misfit sigma), from the live samples
+        (the clipped ones, 0 or 1 in both, carry little)."""
+        idx = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
+        sector, jac, residual = sector[live], jac[:, live], residual[live]
+        stats = np.array([np.bincount(sector, jac[i] * jac[j], SECTORS) for i, j in idx]
+                         + [np.bincount(sector, jac[i] * residual, SECTORS) for i in range(3)]
+                         + [np.bincount(sector, residual * residual, SECTORS),
+                            np.bincount(sector, None, SECTORS).astype(float)])
+        a = np.empty((SECTORS, 3, 3))
+        for n, (i, j) in enumerate(idx):
+            a[:, i, j] = a[:, j, i] = stats[n]
+        b, ee, count = stats[6:9].T, stats[9], np.maximum(stats[10], 1.0)
+        keep = ~_DROPS  # (candidates, sectors)
+        a_sum = np.einsum("cs,sij->cij", keep.astype(float), a) + 1e-9 * np.eye(3)
+        b_sum = keep.astype(float) @ b
+        x = np.linalg.solve(a_sum, b_sum[:, :, None])[:, :, 0]
+        # per-sector mean squared misfit of each candidate: (ee - 2 x.b + x.A.x) / n
+        msq = (ee[None, :] - 2.0 * x @ b.T + np.einsum("ci,sij,cj->cs", x, a, x)) / count[None, :]
+        score = np.median(msq, axis=1)
+        best = int(np.argmin(score))
+        return x[best], math.sqrt(max(float(score[best]), 0.0))
+
+    @property
+    def full(self) -> bool:
+        """Whether the template has taken all the frames it takes."""
+        return self._frames is None
+
+    def accumulate(self, polar_about_body: np.ndarray | None, fit: Registration) -> None:
+        """Note a trusted fit's residual sigma (``noise_sigma``: median of the last 25) and, until the template
+        is full, add the observation (sampled about its body centre) de-rotated by its delta.
+
+        The template is, per sample, the mean of its frames' values within ``SCREEN_SIGMAS``
+        noise sigmas of their median: where a glint or a highlight sat on the body in one
+        frame, the others outvote it. When the last frame is in, the
+        first frame is registered against the finished template (``reference_rad``): the
+        angles are then counted from the first frame's own pose, not from its glints.
+        """
+        self._sigmas = [*self._sigmas[-24:], fit.residual_sigma]
+        self.noise_sigma = float(np.median(self._sigmas))
+        if self._frames is None or polar_about_body is None:
+            return
+        spec = np.fft.rfft(polar_about_body.astype(np.float64), axis=1)
+        k = np.arange(spec.shape[1])
+        self._frames.append(np.fft.irfft(spec * np.exp(1j * k * fit.delta_rad), n=self.n_phi, axis=1)
+                            .astype(np.float32))
+        stack = np.stack(self._frames).astype(np.float64)
+        if len(self._frames) >= 3:  # the mean of the samples near the median (an outvoted glint is left out)
+            near = np.abs(stack - np.median(stack, axis=0)) <= SCREEN_SIGMAS * self.noise_sigma
+            self._mean = (stack * near).sum(axis=0) / np.maximum(near.sum(axis=0), 1)
+        else:
+            self._mean = stack.mean(axis=0)
+        self._build()
+        if len(self._frames) >= self._max_frames:
+            self._frames = None
+        if len(stack) >= 3:
+            self._reference_stale = True
+
+    def update_reference(self, lamp_azimuth_rad: float | None) -> None:
+        """Register the first frame against the template (edges facing the lamp left out) when the template
+        has changed (from 3 frames on) or the lamp's direction has (by more than 3 degrees)."""
+        last = self._reference_lamp
+        moved = (lamp_azimuth_rad is not None) != (last is not None) or (
+            lamp_azimuth_rad is not None and last is not None
+            and abs(math.remainder(lamp_azimuth_rad - last, 2 * math.pi)) > math.radians(3))
+        if not (self._reference_stale or (moved and self.reference_known)):
+            return
+        self.reference_rad = self.register(self._first, 0.0, lamp_azimuth_rad).delta_rad
+        self._reference_lamp = lamp_azimuth_rad
+        self._reference_stale = False
+        self.reference_known = True
+
+
+def _drop_patterns() -> np.ndarray:
+    """Sectors left out by each candidate start: none, then every run of 1..MAX_DROPPED neighbours."""
+    drops = [np.zeros(SECTORS, bool)]
+    for width in range(1, MAX_DROPPED + 1):
+        for first in range(SECTORS):
+            d = np.zeros(SECTORS, bool)
+            d[(first + np.arange(width)) % SECTORS] = True
+            drops.append(d)
+    return np.array(drops)
+
+
+_DROPS = _drop_patterns()

@@ -173,9 +173,11 @@ def polar_spectrum(w: np.ndarray, geometry: RoiGeometry, cx: float, cy: float) -
 
 
 def observe(
-    image: np.ndarray, geometry: RoiGeometry, u_px: float, v_px: float, contrast_dn: float
+    image: np.ndarray, geometry: RoiGeometry, u_px: float, v_px: float, contrast_dn: float, glints: bool = True
 ) -> RoiObservation | None:
-    """Soft foreground, centre, polar spectrum and coarse angle of the ROI at (u, v); None off-image."""
+    """Soft foreground, centre, polar spectrum and coarse angle of the ROI at (u, v); None off-image.
+
+    ``glints``: also collect the glint votes for the lamp's direction (glints.py)."""
     cropped = geometry.crop(image, u_px, v_px)
     if cropped is None:
         return None
@@ -197,7 +199,7 @@ def observe(
         u_px=u0 + cx, v_px=v0 + cy, area_px=area, spectrum=spectrum,
         mu3_angle_rad=float(np.angle(mu3)) / 3.0, symmetry=symmetry,
         saturated_fraction=saturated, weights=w, centre_in_roi=(cx, cy), polar=polar,
-        glints=glint_votes(crop, w, background, contrast_dn),
+        glints=glint_votes(crop, w, background, contrast_dn) if glints else (np.empty(0), np.empty(0)),
     )
 
 

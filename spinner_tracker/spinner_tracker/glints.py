@@ -31,6 +31,8 @@ MIN_EVIDENCE_DN_PX = 1000.0
 """Votes (excess DN summed over glint pixels) before a lamp is believed."""
 MIN_SHARE = 0.5
 """Share of the votes within one bin and its neighbours for a single lamp."""
+ENOUGH_EVIDENCE_DN_PX = 50000.0
+"""Votes after which a known lamp is settled and no more are taken (lamps do not move)."""
 
 _NEAR_EDGE = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
 _BLOCK = np.ones((2, 2), np.uint8)
@@ -69,6 +71,11 @@ class LampDirection:
     def __init__(self) -> None:
         self.votes = np.zeros(BINS)
         self.azimuth_rad: float | None = None
+
+    @property
+    def wants_votes(self) -> bool:
+        """False once a lamp is known from plenty of votes (``ENOUGH_EVIDENCE_DN_PX``)."""
+        return self.azimuth_rad is None or float(self.votes.sum()) < ENOUGH_EVIDENCE_DN_PX
 
     def update(self, azimuths_rad: np.ndarray, excess_dn: np.ndarray) -> None:
         """Add one ROI's votes and re-decide."""

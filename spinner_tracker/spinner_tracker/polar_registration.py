@@ -31,16 +31,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-OVERSAMPLE = 8
+OVERSAMPLE = 4
 """Angular oversampling of the template (trigonometric interpolation)."""
 TUKEY_C = 4.685
 """Tukey biweight constant, in robust standard deviations (95 % efficiency for Gaussian noise)."""
 BAND_GRADIENT = 0.01
 """A sample is in the edge band where the template changes by more than this per px."""
-BAND_GROW = (2, 6)
+BAND_GROW = (1, 4)
 """The band grown by this many samples (radius, angle), so that it covers the edge at any nearby pose."""
 ITERATIONS = 5
-"""IRLS iterations per linearisation (two linearisations)."""
+"""IRLS iterations per linearisation (at most two linearisations)."""
+RELINEARISE_RAD = 0.002
+"""The template is gathered again at the fitted rotation if it is this far from the seed (rad)."""
+QUICK_REJECT = 0.005
+"""The robust restart runs if the plain fit rejected more than this share of the edge ..."""
+QUICK_MISFIT = 1.25
+"""... or its residual sigma exceeds the usual by this factor."""
 SECTORS = 24
 """Angular sectors of the robust start."""
 MAX_DROPPED = 8
@@ -108,6 +114,11 @@ class PolarTemplate:
         self.t = np.fft.irfft(spec, n=fine, axis=1) * OVERSAMPLE
         self.t_psi = np.fft.irfft(1j * k * spec, n=fine, axis=1) * OVERSAMPLE
         self.t_r = np.gradient(self.t, axis=0)
+        self._tables = [np.concatenate([a, a[:, :1]], axis=1).astype(np.float32).ravel()
+                        for a in (self.t, self.t_psi, self.t_r)]
+        phi = np.arange(self.n_phi) * (2.0 * math.pi / self.n_phi)
+        self._cos, self._sin = np.cos(phi), np.sin(phi)
+        self._inv_r = 1.0 / self.radii_px
         coarse = (np.abs(self.t_r) + np.abs(self.t_psi) / self.radii_px[:, None])[:, ::OVERSAMPLE]
         band = coarse > BAND_GRADIENT
         gr, gp = BAND_GROW
@@ -129,32 +140,36 @@ class PolarTemplate:
     def _linearise(self, rows: np.ndarray, cols: np.ndarray, delta_rad: float) -> tuple[np.ndarray, np.ndarray]:
         """Template values and the Jacobian (d/d delta, d/d eps_u, d/d eps_v) at the samples for rotation delta."""
         fine = self.n_phi * OVERSAMPLE
-        pos = (cols * OVERSAMPLE - delta_rad * fine / (2.0 * math.pi)) % fine
-        k0 = pos.astype(np.intp) % fine
-        f = pos - np.floor(pos)
-        k1 = (k0 + 1) % fine
-        t, t_psi, t_r = (arr[rows, k0] + f * (arr[rows, k1] - arr[rows, k0]) for arr in (self.t, self.t_psi, self.t_r))
-        psi = cols * (2.0 * math.pi / self.n_phi) - delta_rad
-        cos, sin = np.cos(psi), np.sin(psi)
-        inv_r = 1.0 / self.radii_px[rows]
-        jac = np.stack([-t_psi, cos * t_r - sin * t_psi * inv_r, -sin * t_r - cos * t_psi * inv_r])
+        pos = cols * float(OVERSAMPLE) - (delta_rad * fine / (2.0 * math.pi)) % fine
+        pos += fine * (pos < 0)
+        k0 = pos.astype(np.intp)
+        f = pos - k0
+        index = rows * (fine + 1) + k0  # the tables repeat their first angle at the end: no wrap-around
+        t, t_psi, t_r = ((lo := np.take(a, index)) + f * (np.take(a, index + 1) - lo) for a in self._tables)
+        c, s = math.cos(delta_rad), math.sin(delta_rad)
+        cos = self._cos[cols] * c + self._sin[cols] * s  # cos(phi - delta)
+        sin = self._sin[cols] * c - self._cos[cols] * s
+        t_psi_r = t_psi * self._inv_r[rows]
+        jac = np.stack([-t_psi, cos * t_r - sin * t_psi_r, -sin * t_r - cos * t_psi_r])
         return t, jac
 
     def register(self, polar: np.ndarray, seed_rad: float, avoid_azimuth_rad: float | None = None) -> Registration:
         """Fit (delta, eps) of the observation's polar samples, starting from rotation ``seed_rad`` and eps = 0.
 
-        Start: least median of squares over angular sectors (``SECTORS``): the linearised
-        fit is solved without each run of up to ``MAX_DROPPED`` neighbouring sectors and
-        the solution whose median sector misfit is least is kept, so that an intruder
-        on a side of the body cannot drag the pose along. Then Tukey IRLS from there
-        (cut: ``TUKEY_C`` times the larger of that misfit and ``noise_sigma``, the
-        residual sigma of this template's earlier trusted fits), relinearised once.
-        ``avoid_azimuth_rad``: the lamp's direction (``glints.LampDirection``); edges whose
-        outward normal is within ``LAMP_HALF_WIDTH`` of it are left out.
+        Tukey IRLS (cut: ``TUKEY_C`` times ``noise_sigma``, the residual sigma of this
+        template's earlier trusted fits, or before any the frame's own robust sigma). If
+        that rejects more than ``QUICK_REJECT`` of the edge or fits worse than
+        ``QUICK_MISFIT`` times the usual, something sits on the body and may have dragged
+        the pose: the fit restarts from a least median of squares over angular sectors
+        (``SECTORS``; the linearised fit without each run of up to ``MAX_DROPPED``
+        neighbouring sectors, keeping the solution whose median sector misfit is least).
+        The template is gathered again at the fitted rotation if it moved by more than
+        ``RELINEARISE_RAD``. ``avoid_azimuth_rad``: the lamp's direction
+        (``glints.LampDirection``); edges whose outward normal is within
+        ``LAMP_HALF_WIDTH`` of it are left out.
         """
         rows, cols = self.band_indices(seed_rad)
         observed = polar[rows, cols].astype(np.float64)
-        sector = cols * SECTORS // self.n_phi
         t, jac = self._linearise(rows, cols, seed_rad)
         base = np.array([seed_rad, 0.0, 0.0])
         live = ((t > 0.02) & (t < 0.98)) | ((observed > 0.02) & (observed < 0.98))  # not clipped in both
@@ -162,42 +177,29 @@ class PolarTemplate:
         if avoid_azimuth_rad is not None:
             prior[self._facing(rows, cols, seed_rad, avoid_azimuth_rad)] = 0.0
             live &= prior > 0
-        start, scale = self._sector_start(observed - t, jac, sector, live)
-        pose = base + start
-        sigma = scale
-        weights = np.ones_like(observed)
-        residual = observed - t
-        normal = np.eye(3)
-        converged = False
-        for outer in range(2):
-            if outer:
-                t, jac = self._linearise(rows, cols, float(pose[0]))
-                base = np.array([pose[0], 0.0, 0.0])
-            cut = TUKEY_C * max(scale if self.noise_sigma is None else self.noise_sigma, SIGMA_FLOOR)
-            for _ in range(ITERATIONS):
-                residual = observed - t - (pose - base) @ jac
-                u = residual / cut
-                weights = np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0) * prior
-                wj = jac * weights
-                normal = wj @ jac.T
-                try:
-                    step = np.linalg.solve(normal, wj @ residual)
-                except np.linalg.LinAlgError:
-                    break
-                pose = pose + step
-                small = abs(step[0]) < STEP_TOL_RAD and np.abs(step[1:]).max() < STEP_TOL_PX
-                converged = outer == 1 and small
-                if small:
-                    break
-        kept = live & (weights > 0)
-        sigma = max(1.4826 * float(np.median(np.abs(residual[kept]))) if kept.any() else math.inf, SIGMA_FLOOR)
+        usual = self.noise_sigma
+        if usual is None:
+            usual = max(1.4826 * float(np.median(np.abs((observed - t)[live]))) if live.any() else 0.0, SIGMA_FLOOR)
+        cut = TUKEY_C * max(usual, SIGMA_FLOOR)
+        fit = _irls(observed - t, jac, np.zeros(3), cut, prior)
+        sigma = _robust_sigma(fit.residual, live & (fit.weights > 0))
+        share = np.count_nonzero(fit.weights) / max(np.count_nonzero(prior), 1)
+        if share < 1.0 - QUICK_REJECT or sigma > QUICK_MISFIT * usual:
+            start, _ = self._sector_start(observed - t, jac, cols * SECTORS // self.n_phi, live)
+            fit = _irls(observed - t, jac, start, cut, prior)
+        pose = base + fit.step
+        if abs(fit.step[0]) >= RELINEARISE_RAD:
+            t, jac = self._linearise(rows, cols, float(pose[0]))
+            fit = _irls(observed - t, jac, np.array([0.0, *fit.step[1:]]), cut, prior)
+            pose = np.array([pose[0], 0.0, 0.0]) + fit.step
+        sigma = _robust_sigma(fit.residual, live & (fit.weights > 0))
         try:
-            sigma_rad = math.sqrt(max(float(np.linalg.inv(normal)[0, 0]), 0.0)) * sigma
+            sigma_rad = math.sqrt(max(float(np.linalg.inv(fit.normal)[0, 0]), 0.0)) * sigma
         except np.linalg.LinAlgError:
             sigma_rad = math.inf
-        share = float(np.count_nonzero(weights) / max(np.count_nonzero(prior), 1))
+        share = float(np.count_nonzero(fit.weights) / max(np.count_nonzero(prior), 1))
         return Registration(float(pose[0]), (float(pose[1]), float(pose[2])), share, sigma_rad, sigma,
-                            converged, weights, (rows, cols))
+                            fit.converged, fit.weights, (rows, cols))
 
     def _facing(self, rows: np.ndarray, cols: np.ndarray, delta_rad: float, azimuth_rad: float) -> np.ndarray:
         """Band samples on edges whose outward normal (on screen, for rotation delta) faces ``azimuth_rad``."""
@@ -284,6 +286,42 @@ class PolarTemplate:
         self._reference_lamp = lamp_azimuth_rad
         self._reference_stale = False
         self.reference_known = True
+
+
+@dataclass(frozen=True)
+class _Irls:
+    step: np.ndarray
+    """(delta, eps_u, eps_v) relative to the linearisation point."""
+    weights: np.ndarray
+    residual: np.ndarray
+    normal: np.ndarray
+    converged: bool
+
+
+def _irls(misfit: np.ndarray, jac: np.ndarray, start: np.ndarray, cut: float, prior: np.ndarray) -> _Irls:
+    """Tukey IRLS of misfit = jac.T @ step + residual from ``start`` (at most ``ITERATIONS`` steps)."""
+    step = np.asarray(start, dtype=np.float64).copy()
+    weights, residual, normal, converged = prior, misfit, np.eye(3), False
+    for _ in range(ITERATIONS):
+        residual = misfit - step @ jac
+        u = residual / cut
+        weights = np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0) * prior
+        wj = jac * weights
+        normal = wj @ jac.T
+        try:
+            delta = np.linalg.solve(normal, wj @ residual)
+        except np.linalg.LinAlgError:
+            break
+        step += delta
+        if abs(delta[0]) < STEP_TOL_RAD and np.abs(delta[1:]).max() < STEP_TOL_PX:
+            converged = True
+            break
+    return _Irls(step, weights, residual, normal, converged)
+
+
+def _robust_sigma(residual: np.ndarray, keep: np.ndarray) -> float:
+    """1.4826 median |residual| over ``keep`` (the live, kept samples), at least SIGMA_FLOOR."""
+    return max(1.4826 * float(np.median(np.abs(residual[keep]))) if keep.any() else math.inf, SIGMA_FLOOR)
 
 
 def _drop_patterns() -> np.ndarray:

@@ -152,9 +152,10 @@ class Tracker:
                 return self._coast(spinner, t_s, ("no_template",))
         template = spinner.template
         assert template is not None
-        obs = observe(image, template.geometry, blob.u_px, blob.v_px, template.contrast_dn)
+        votes = self.lamp.wants_votes
+        obs = observe(image, template.geometry, blob.u_px, blob.v_px, template.contrast_dn, votes)
         if obs is not None and math.hypot(obs.u_px - blob.u_px, obs.v_px - blob.v_px) > 2.0:
-            obs = observe(image, template.geometry, obs.u_px, obs.v_px, template.contrast_dn)
+            obs = observe(image, template.geometry, obs.u_px, obs.v_px, template.contrast_dn, votes)
         if obs is None:
             return self._coast(spinner, t_s, ("edge",))
         self.lamp.update(*obs.glints)

@@ -29,6 +29,7 @@ setup(
             "force-profile = spinner_sim.cli:ForceProfileVerb",
             "sweep = spinner_sim.cli:SweepVerb",
             "torque-map = spinner_sim.cli:TorqueMapVerb",
+            "wavefield = spinner_sim.cli:WavefieldVerb",
         ],
     },
 )

@@ -1,4 +1,4 @@
-"""``spinner-lab`` verbs of the model: simulate, force-profile, sweep, torque-map.
+"""``spinner-lab`` verbs of the model: simulate, force-profile, sweep, torque-map, wavefield.
 
 Parameters start from the paper's reference values (``params.SimParams``), then a
 run YAML (``--config``), then ``--set key=value`` overrides (dotted keys, e.g.
@@ -285,4 +285,73 @@ class TorqueMapVerb(Verb):
         if args.plot is not None:
             A.plot_torque_map(tm, args.plot)
         print(f"wrote {args.out}: {len(dl)} x {args.n_phi} points")
+        return 0
+
+
+class WavefieldVerb(Verb):
+    """``spinner-lab wavefield``: the bath's surface height from the spinners' point sources (Fig. 4a)."""
+
+    help = "surface height of the bath from the model's point sources; PNG picture and NPZ arrays (um, mm)"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        _add_config_options(parser)
+        parser.add_argument("--f-hz", type=float, help="drive frequency, Hz")
+        parser.add_argument("--gamma-g", type=float, help="peak bath acceleration, units of g")
+        parser.add_argument("--d-mm", type=float, help="centre spacing of a pair on the x axis, mm")
+        parser.add_argument("--theta0", help="spinner angles, comma list, rad (one per spinner)")
+        parser.add_argument("--phase-rad", type=float, default=0.0, help="bath phase omega t of the picture, rad")
+        parser.add_argument("--extent-mm", help="x_min,x_max,y_min,y_max of the grid, mm "
+                            "(default: the spinners plus 10 mm all round)")
+        parser.add_argument("--step-mm", type=float, default=0.1, help="grid step, mm (default 0.1)")
+        parser.add_argument("--out", type=Path, required=True, help="PNG picture to write")
+        parser.add_argument("--array-out", type=Path,
+                            help="NPZ arrays to write (default: the picture's name with .npz): x_mm, y_mm, "
+                                 "height_um, amplitude_um, phase_rad, inside_spinner, frequency_hz, gamma_g, "
+                                 "wavelength_mm, decay_length_mm, capillary_wavelength_mm")
+
+    def main(self, args: argparse.Namespace) -> int:
+        from .wavefield import compute_wavefield
+
+        data = _config_dict(args)
+        drive = data.setdefault("drive", {})
+        for opt, key in (("f_hz", "f_hz"), ("gamma_g", "gamma_g")):
+            if getattr(args, opt) is not None:
+                drive[key] = getattr(args, opt)
+        spinners = data["spinners"]
+        n = len(spinners)
+        if args.d_mm is not None:
+            if n != 2:
+                raise CliError(f"--d-mm places a pair, but the configuration has {n} spinners")
+            if not (math.isfinite(args.d_mm) and args.d_mm > 0.0):
+                raise CliError(f"--d-mm must be > 0, got {args.d_mm!r}")
+            spinners[0]["position_mm"] = [-args.d_mm / 2.0, 0.0]
+            spinners[1]["position_mm"] = [args.d_mm / 2.0, 0.0]
+        if args.theta0 is not None:
+            theta0 = _floats(args.theta0, "--theta0")
+            if len(theta0) != n:
+                raise CliError(f"--theta0 needs {n} values (one per spinner), got {len(theta0)}")
+            for sp, v in zip(spinners, theta0, strict=True):
+                sp["theta0_rad"] = v
+        params = _params(data)
+        if not (math.isfinite(args.step_mm) and args.step_mm > 0.0):
+            raise CliError(f"--step-mm must be > 0, got {args.step_mm!r}")
+        if not math.isfinite(args.phase_rad):
+            raise CliError(f"--phase-rad must be finite, got {args.phase_rad!r}")
+        if args.extent_mm is not None:
+            extent = _floats(args.extent_mm, "--extent-mm")
+            if len(extent) != 4 or not (extent[0] < extent[1] and extent[2] < extent[3]):
+                raise CliError(f"--extent-mm needs x_min,x_max,y_min,y_max with min < max, got {args.extent_mm!r}")
+        else:
+            xy = np.array([s.position_mm for s in params.spinners])
+            extent = [xy[:, 0].min() - 16.0, xy[:, 0].max() + 16.0, xy[:, 1].min() - 16.0, xy[:, 1].max() + 16.0]
+        x = np.arange(extent[0], extent[1] + 0.5 * args.step_mm, args.step_mm)
+        y = np.arange(extent[2], extent[3] + 0.5 * args.step_mm, args.step_mm)
+        if x.size * y.size > 4_000_000:
+            raise CliError(f"the grid has {x.size} x {y.size} points (over 4 million): use a larger --step-mm")
+        array_out = args.array_out if args.array_out is not None else args.out.with_suffix(".npz")
+        field = compute_wavefield(params, x, y)
+        field.save_npz(array_out, args.phase_rad)
+        field.plot(args.out, args.phase_rad)
+        print(f"wrote {args.out} and {array_out}: {y.size} x {x.size} points, lambda = {field.wavelength_mm:.4g} mm, "
+              f"max |h| = {1e3 * float(np.abs(field.height_mm[~field.inside_spinner]).max()):.3g} um")
         return 0

@@ -178,19 +178,46 @@ class Wavefield:
     gamma_g: float
     wavelength_mm: float
     decay_length_mm: float
+    capillary_wavelength_mm: float
+    """2 pi / k_c, the paper's lambda for d / lambda (3.56 mm at 90 Hz)."""
 
     def at_phase(self, phase_rad: float) -> np.ndarray:
         """Real surface height h = Re[H e^{i phase}] in mm."""
         return (self.height_mm * complex(math.cos(phase_rad), math.sin(phase_rad))).real
 
+    def plot(self, path: str | Path, phase_rad: float) -> None:
+        """PNG of the height at ``phase_rad`` in um (diverging colour map, symmetric limits at the 99.5th
+        percentile of |h| on the bath), axes in mm, spinners drawn grey."""
+        from .analysis import _pyplot
+
+        plt = _pyplot()
+        height_um = 1e3 * self.at_phase(phase_rad)
+        bath = height_um[~self.inside_spinner]
+        limit = float(np.percentile(np.abs(bath), 99.5)) if bath.size else 1.0
+        shown = np.ma.masked_where(self.inside_spinner, height_um)
+        aspect = (self.y_mm[-1] - self.y_mm[0]) / max(self.x_mm[-1] - self.x_mm[0], 1e-9)
+        fig, ax = plt.subplots(figsize=(8.0, max(2.5, 8.0 * aspect + 0.8)))
+        ax.set_facecolor("0.6")
+        image = ax.pcolormesh(self.x_mm, self.y_mm, shown, cmap="RdBu_r", vmin=-limit, vmax=limit, shading="auto")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_title(f"surface height, f = {self.frequency_hz:g} Hz, γ = {self.gamma_g:g} g, bath phase "
+                     f"{phase_rad:.3g} rad; wavelength {self.wavelength_mm:.3f} mm "
+                     f"(2π/k_c = {self.capillary_wavelength_mm:.3f} mm)", fontsize=9)
+        fig.colorbar(image, ax=ax, label="h (µm)", shrink=0.9)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+
     def save_npz(self, path: str | Path, phase_rad: float) -> None:
         """Arrays with their units: x_mm, y_mm, height_um (at phase_rad), amplitude_um (|H|), phase_rad,
-        inside_spinner, frequency_hz, gamma_g, wavelength_mm, decay_length_mm."""
+        inside_spinner, frequency_hz, gamma_g, wavelength_mm, decay_length_mm, capillary_wavelength_mm."""
         np.savez_compressed(
             path, x_mm=self.x_mm, y_mm=self.y_mm, height_um=1e3 * self.at_phase(phase_rad),
             amplitude_um=1e3 * np.abs(self.height_mm), phase_rad=phase_rad, inside_spinner=self.inside_spinner,
             frequency_hz=self.frequency_hz, gamma_g=self.gamma_g, wavelength_mm=self.wavelength_mm,
-            decay_length_mm=self.decay_length_mm)
+            decay_length_mm=self.decay_length_mm, capillary_wavelength_mm=self.capillary_wavelength_mm)
 
 
 def _inside_outlines(params: SimParams, theta: list[float], x_mm: np.ndarray, y_mm: np.ndarray) -> np.ndarray:
@@ -220,7 +247,7 @@ def compute_wavefield(params: SimParams, x_mm: np.ndarray, y_mm: np.ndarray,
     field = _field_from_table(kernel.table(reach, "height", step_mm), sources, x, y)
     theta = [s.theta0_rad for s in params.spinners] if theta_rad is None else list(np.asarray(theta_rad, float))
     return Wavefield(x, y, field, _inside_outlines(params, theta, x, y), kernel.drive.f_hz, kernel.drive.gamma_g,
-                     kernel.wavelength_mm, kernel.decay_length_mm)
+                     kernel.wavelength_mm, kernel.decay_length_mm, 2.0 * math.pi / kernel.k_c_per_mm)
 
 
 @lru_cache(maxsize=8)

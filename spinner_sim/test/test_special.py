@@ -91,3 +91,33 @@ def test_negative_real_axis_takes_the_upper_side_of_the_cut(x):
     assert upper == signed_zero
     assert abs(upper - complex(mp_h1_minus_y1(complex(x, 0.0)))) < 1e-14
     assert abs(upper - h1_minus_y1(np.array([complex(x, 1e-12)]))[0]) < 1e-11
+
+
+def mp_h0_minus_y0(z: complex) -> complex:
+    """H_0(z) - Y_0(z) by mpmath, principal branch, enough digits for the cancellation."""
+    digits = max(60, 30 + int(abs(z.imag) / math.log(10)) + 1)
+    with mpmath.workdps(digits):
+        zz = mpmath.mpc(z)
+        return complex(mpmath.struveh(0, zz) - mpmath.bessely(0, zz))
+
+
+def test_h0_minus_y0_matches_mpmath_across_method_boundaries():
+    from spinner_sim.special import h0_minus_y0
+
+    rng = np.random.default_rng(3)
+    random = np.exp(rng.uniform(-2.0, 5.0, 40)) * np.exp(1j * rng.uniform(-np.pi, np.pi, 40))
+    z = np.concatenate([EDGE_ARGUMENTS, random])
+    want = np.array([mp_h0_minus_y0(complex(v)) for v in z])
+    err = np.abs(h0_minus_y0(z) - want)
+    assert np.all(err <= 1e-12 * np.maximum(np.abs(want), 1e-2)), z[np.argmax(err)]
+
+
+def test_h0_minus_y0_has_the_derivative_of_the_force_kernel():
+    from spinner_sim.special import h0_minus_y0
+
+    z = np.array([2.0 + 1.0j, 10.0 - 2.0j, -8.0 + 3.0j, -30.0 - 5.0j, 50.0 + 5.0j])
+    h = 1e-5
+    numeric = (h0_minus_y0(z + h) - h0_minus_y0(z - h)) / (2 * h)
+    np.testing.assert_allclose(numeric, h_minus1_plus_y1(z), rtol=1e-8)
+    with pytest.raises(ValueError, match="logarithmic"):
+        h0_minus_y0(np.array([0.0]))

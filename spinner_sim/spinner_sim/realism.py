@@ -118,10 +118,12 @@ class CameraRealism:
 PRESETS: dict[str, CameraRealism] = {
     "clean": CameraRealism(),
     "lab": CameraRealism(wave_gain=1.0, exposure_s=0.002, trigger_jitter_s=0.001, shake_px_per_g=0.25,
-                         flicker=0.03, glint_dn=120.0, meniscus_dn=60.0),
+                         flicker=0.03, glint_dn=60.0, glint_lobe_deg=3.0, meniscus_dn=60.0),
 }
 """``clean``: no effect. ``lab``: the model's waves, 2 ms exposures with 1 ms trigger jitter,
-0.4 px shake at 1.6 g, 3 % lamp flicker, rim glints and a meniscus highlight."""
+0.4 px shake at 1.6 g, 3 % lamp flicker, rim glints (60 DN, 3 degree lobe) and a meniscus
+highlight 0.6 mm off the rim (60 DN). The hard scenes of :mod:`spinner_sim.hard_frames`
+go further."""
 
 
 def realism_preset(name: str, **overrides: float) -> CameraRealism:

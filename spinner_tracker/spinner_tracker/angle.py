@@ -89,6 +89,8 @@ class RoiObservation:
     """``w`` on the polar grid about ``centre_in_roi`` (radii, N_PHI) float32."""
     glints: tuple[np.ndarray, np.ndarray] = (np.empty(0), np.empty(0))
     """Glint pixels' outward edge-normal azimuths (rad) and excess brightness (DN): votes for the lamp."""
+    noise_dn: float = 0.0
+    """The sensor's noise in the ROI's border, DN (``border_noise_dn``)."""
 
 
 @dataclass(frozen=True)
@@ -128,10 +130,23 @@ class RoiGeometry:
         return image[v0 : vc + h + 1, u0 : uc + h + 1], u0, v0
 
 
+def border_pixels(crop: np.ndarray) -> np.ndarray:
+    """The ROI's outermost two-pixel frame."""
+    return np.concatenate([crop[:2].ravel(), crop[-2:].ravel(), crop[:, :2].ravel(), crop[:, -2:].ravel()])
+
+
 def border_median(crop: np.ndarray) -> float:
     """Median of the ROI's outermost two-pixel frame: the local background level."""
-    edges = np.concatenate([crop[:2].ravel(), crop[-2:].ravel(), crop[:, :2].ravel(), crop[:, -2:].ravel()])
-    return float(np.median(edges))
+    return float(np.median(border_pixels(crop)))
+
+
+def border_noise_dn(crop: np.ndarray) -> float:
+    """The sensor's noise, DN: robust sigma of neighbouring pixels' differences along the ROI's border rows and
+    columns, over sqrt 2 (a smooth texture of the bath, such as its waves' bands, hardly counts)."""
+    c = crop.astype(np.float32)
+    steps = np.concatenate([np.diff(c[:2], axis=1).ravel(), np.diff(c[-2:], axis=1).ravel(),
+                            np.diff(c[:, :2], axis=0).ravel(), np.diff(c[:, -2:], axis=0).ravel()])
+    return 1.4826 * float(np.median(np.abs(steps))) / math.sqrt(2.0)
 
 
 def soft_foreground(crop: np.ndarray, background_dn: float, contrast_dn: float) -> np.ndarray:
@@ -200,6 +215,7 @@ def observe(
         mu3_angle_rad=float(np.angle(mu3)) / 3.0, symmetry=symmetry,
         saturated_fraction=saturated, weights=w, centre_in_roi=(cx, cy), polar=polar,
         glints=glint_votes(crop, w, background, contrast_dn) if glints else (np.empty(0), np.empty(0)),
+        noise_dn=border_noise_dn(crop),
     )
 
 

@@ -8,7 +8,7 @@ read as a rotation; once the lamp's azimuth is known, the registration leaves
 those edges out (:mod:`spinner_tracker.polar_registration`).
 
 Evidence: pixels near a body's edge brighter than the body's own plateau (its
-median) by ``GLINT_MARGIN`` of the contrast and 5 noise sigmas (on a body too
+median) by ``GLINT_MARGIN`` of the contrast and 4 noise sigmas (on a body too
 bright for that, 2 x 2 blocks of saturated pixels), each voting with its excess
 brightness for the outward normal of the edge there. A lamp is known
 once the votes are plentiful (``MIN_EVIDENCE_DN_PX``) and one direction holds most
@@ -23,11 +23,11 @@ import math
 import cv2
 import numpy as np
 
-GLINT_MARGIN = 0.12
-"""A glint pixel is brighter than the body's plateau by this share of the contrast (and 5 noise sigmas)."""
+GLINT_MARGIN = 0.08
+"""A glint pixel is brighter than the body's plateau by this share of the contrast (and 4 noise sigmas)."""
 BINS = 36
 """Azimuth bins of the lamp's histogram (10 degrees)."""
-MIN_EVIDENCE_DN_PX = 1000.0
+MIN_EVIDENCE_DN_PX = 500.0
 """Votes (excess DN summed over glint pixels) before a lamp is believed."""
 MIN_SHARE = 0.5
 """Share of the votes within one bin and its neighbours for a single lamp."""
@@ -45,13 +45,13 @@ def glint_votes(crop: np.ndarray, w: np.ndarray, background_dn: float,
     if not inner.any():
         return np.empty(0), np.empty(0)
     edges = np.concatenate([crop[:2].ravel(), crop[-2:].ravel(), crop[:, :2].ravel(), crop[:, -2:].ravel()])
-    noise = 1.4826 * float(np.median(np.abs(edges.astype(np.float32) - background_dn)))
+    noise = 1.4826 * float(np.median(np.abs(edges.astype(np.float32) - np.float32(background_dn))))
     plateau = float(np.median(crop[inner]))
-    level = plateau + max(GLINT_MARGIN * contrast_dn, 5.0 * noise)
+    level = plateau + max(GLINT_MARGIN * contrast_dn, 4.0 * noise)
     near_edge = cv2.dilate(((w > 0.0) & ~inner).astype(np.uint8), _NEAR_EDGE) > 0
     if level <= 254.0:
         glint = (crop >= level) & near_edge
-    elif plateau < 250.0 - 2.0 * noise:  # a bright body: blocks of saturated pixels, not noise, are glints
+    elif plateau < 250.0:  # a bright body: 2 x 2 blocks of saturated pixels (noise hardly makes them) are glints
         glint = cv2.morphologyEx(((crop >= 254) & near_edge).astype(np.uint8), cv2.MORPH_OPEN, _BLOCK) > 0
     else:  # a body this bright hides its glints in saturation
         return np.empty(0), np.empty(0)

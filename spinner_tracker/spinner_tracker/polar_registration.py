@@ -39,7 +39,7 @@ BAND_GRADIENT = 0.01
 """A sample is in the edge band where the template changes by more than this per px."""
 BAND_GROW = (1, 4)
 """The band grown by this many samples (radius, angle), so that it covers the edge at any nearby pose."""
-ITERATIONS = 5
+ITERATIONS = 6
 """IRLS iterations per linearisation (at most two linearisations)."""
 RELINEARISE_RAD = 0.002
 """The template is gathered again at the fitted rotation if it is this far from the seed (rad)."""
@@ -51,12 +51,14 @@ SECTORS = 24
 """Angular sectors of the robust start."""
 MAX_DROPPED = 8
 """The robust start tries dropping every run of up to this many neighbouring sectors."""
-STEP_TOL_RAD = 3e-5
-"""Converged when the last rotation step is below this (rad, ~0.002 degrees) ..."""
-STEP_TOL_PX = 1e-2
+STEP_TOL_RAD = 1e-4
+"""Converged when the last rotation step is below this (rad, ~0.006 degrees) ..."""
+STEP_TOL_PX = 3e-2
 """... and the centre step below this (px)."""
 LAMP_HALF_WIDTH = math.radians(15.0)
 """Edges facing the lamp within this angle are left out of the fit (rad)."""
+NOISE_HISTORY = 60
+NOISE_QUANTILE = 0.2
 SCREEN_SIGMAS = 3.0
 """A template frame's sample farther than this many noise sigmas from the frames' median is left out."""
 SIGMA_FLOOR = 0.01
@@ -98,7 +100,8 @@ class PolarTemplate:
         self._max_frames = max(1, int(max_frames))
         self._sigmas: list[float] = []
         self.noise_sigma: float | None = None
-        """Median robust sigma of the residuals of the trusted fits so far (None before the first)."""
+        """The residual sigma of clean fits: the NOISE_QUANTILE of the last NOISE_HISTORY trusted ones (None
+        before the first); contaminated frames, which fit worse, do not raise it."""
         self.reference_rad = 0.0
         """Rotation of the first frame against the finished template (its glints and highlights left out)."""
         self._reference_lamp: float | None = None
@@ -244,7 +247,7 @@ class PolarTemplate:
         return self._frames is None
 
     def accumulate(self, polar_about_body: np.ndarray | None, fit: Registration) -> None:
-        """Note a trusted fit's residual sigma (``noise_sigma``: median of the last 25) and, until the template
+        """Note a trusted fit's residual sigma (``noise_sigma``: a low quantile of the last) and, until the template
         is full, add the observation (sampled about its body centre) de-rotated by its delta.
 
         The template is, per sample, the mean of its frames' values within ``SCREEN_SIGMAS``
@@ -253,8 +256,8 @@ class PolarTemplate:
         first frame is registered against the finished template (``reference_rad``): the
         angles are then counted from the first frame's own pose, not from its glints.
         """
-        self._sigmas = [*self._sigmas[-24:], fit.residual_sigma]
-        self.noise_sigma = float(np.median(self._sigmas))
+        self._sigmas = [*self._sigmas[-(NOISE_HISTORY - 1):], fit.residual_sigma]
+        self.noise_sigma = float(np.quantile(self._sigmas, NOISE_QUANTILE))
         if self._frames is None or polar_about_body is None:
             return
         spec = np.fft.rfft(polar_about_body.astype(np.float64), axis=1)

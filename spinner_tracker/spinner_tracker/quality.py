@@ -20,9 +20,9 @@ template (``match``, 1 = identical shape), the share of angular power in
 multiples of three (``symmetry``: occlusion and glare break the three-fold
 symmetry), the area relative to the template, and two of the robust pose fit
 (:mod:`spinner_tracker.polar_registration`): the share of the edge it kept
-(``kept``: what it rejected was not the spinner) and its residual sigma over the
-usual one (``misfit``: the image is noisier, blurred or altered where it was not
-rejected). A frame that is too poor thus says so before its angle goes wrong.
+(``kept``: what it rejected was not the spinner) and its residual sigma over
+what the sensor's noise (the ROI border's) alone would leave (``misfit``: the
+image is altered where the fit could not reject it). A frame that is too poor thus says so before its angle goes wrong.
 """
 
 from __future__ import annotations
@@ -61,13 +61,13 @@ class QualityThresholds:
     """Relative area change that scores 0."""
     glare_saturated_fraction: float = 0.05
     """Saturated share of the ROI above the template's that flags glare."""
-    kept_zero: float = 0.75
+    kept_zero: float = 0.85
     """Kept share of the pose fit's edge samples that scores 0 ..."""
-    kept_one: float = 0.92
+    kept_one: float = 0.97
     """... and 1."""
-    misfit_one: float = 1.6
-    """Residual sigma of the pose fit over its usual one that still scores 1 ..."""
-    misfit_zero: float = 3.0
+    misfit_one: float = 1.2
+    """Residual sigma of the pose fit over the sensor noise's share of it that still scores 1 (clean: ~0.85) ..."""
+    misfit_zero: float = 1.8
     """... and 0."""
     quality_ok: float = 0.5
     quality_min: float = 0.1
@@ -87,8 +87,8 @@ class QualityThresholds:
             raise ValueError("quality.quality_min must not exceed quality.quality_ok")
         if not 0.0 <= self.kept_zero < self.kept_one <= 1.0:
             raise ValueError("quality.kept_zero must be below quality.kept_one, both in [0, 1]")
-        if not 1.0 <= self.misfit_one < self.misfit_zero:
-            raise ValueError("quality.misfit_one must be >= 1 and below quality.misfit_zero")
+        if not 0.0 < self.misfit_one < self.misfit_zero:
+            raise ValueError("quality.misfit_one must be > 0 and below quality.misfit_zero")
 
 
 @dataclass(frozen=True)

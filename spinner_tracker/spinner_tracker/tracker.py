@@ -38,6 +38,8 @@ from spinner_tracker.speed import SpeedEstimator
 from spinner_tracker.unwrap import AngleFollower, BranchUnwrapper
 
 NAN = float("nan")
+INIT_PATIENCE_FRAMES = 6
+"""First views refused for symmetry before a merely fair one (symmetry_zero) makes the template."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,7 @@ class _Spinner:
         self.last_trusted_t_s: float | None = None
         self.chirality_observed: int | None = None
         self.outline_check: OutlineCheck | None = None
+        self.views_refused = 0
         initial = config.initial_theta_rad
         self.theta0_rad = float(initial[spinner_id - 1]) if initial and spinner_id <= len(initial) else 0.0
 
@@ -161,11 +164,13 @@ class Tracker:
         self.lamp.update(*obs.glints)
         result = template.measure(obs, self.config.method, self.lamp.azimuth_rad)
         fit = result.registration
-        noise = template.polar.noise_sigma
+        # the fit's residual against what the sensor's noise alone would leave (the soft foreground
+        # ramps over 40 % of the contrast)
+        expected = max(obs.noise_dn / (0.4 * template.contrast_dn), 0.01)
         verdict = assess(result.match, obs.symmetry, obs.area_px / template.area_px,
                          obs.saturated_fraction - template.saturated_fraction, result.converged,
                          self.config.quality, fit.inlier_share if fit else 1.0,
-                         fit.residual_sigma / noise if fit and noise else 1.0)
+                         fit.residual_sigma / expected if fit else 1.0)
         limits = self.config.quality
         if verdict.quality < limits.quality_min:
             return self._coast(spinner, t_s, verdict.flags, obs)
@@ -214,8 +219,15 @@ class Tracker:
         outer = float(np.hypot(u - cu, v - cv).max()) + 4.0
         geometry = RoiGeometry(outer)
         obs = observe(image, geometry, cropped[1] + cu, cropped[2] + cv, contrast)
-        if obs is None or obs.symmetry < self.config.quality.symmetry_one:
-            return False  # off-image, or not a clean three-fold view (glare, occlusion): wait for a better one
+        if obs is None:
+            return False
+        spinner.views_refused += 1
+        # not a clean three-fold view (glare, occlusion): wait for a better one, but not for ever (a shadow
+        # or a highlight fixed in the lab stays; the robust registration and the median template cope)
+        limits = self.config.quality
+        needed = limits.symmetry_one if spinner.views_refused <= INIT_PATIENCE_FRAMES else limits.symmetry_zero
+        if obs.symmetry < needed:
+            return False
         spinner.template = SpinnerTemplate(obs, geometry, contrast, self.config.template_frames)
         if self.outline_mm is not None:
             spinner.outline_check = check_against_outline(obs, geometry, self.outline_mm, self.config.calibration,

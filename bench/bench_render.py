@@ -1,10 +1,12 @@
-"""Frame-renderer speed: 1280x1024, two main spinners, one core.
+"""Frame-renderer speed: 1280x1024 and the default run's 576x240, two main spinners, one core.
 
 Run: .venv/bin/python bench/bench_render.py
 Prints frames/s of spinner_sim.render.FrameRenderer and of a naive baseline
 measured in the same run (whole frame supersampled 4x with cv2.fillPoly,
 INTER_AREA downsampling, illumination multiply, full-frame blur and noise),
-their ratio, and the pixel-area agreement of the two renderings.
+their ratio, and the pixel-area agreement of the two renderings; then the
+default run's frame size with the ``clean`` and ``lab`` realism (strobed caustics
+of the model's waves, shake, flicker, glints; target >= 30 frames/s with ``lab``).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "spinner_sim"))
 
 from spinner_sim.outlines import load_outline
+from spinner_sim.realism import PRESETS, BathState
 from spinner_sim.render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose, body_to_lab
 
 
@@ -63,7 +66,18 @@ def main() -> int:
     print(f"ROI renderer (1280x1024, 2 spinners, 1 thread): {fast:.1f} frames/s")
     print(f"blob area px: ROI {a_fast:.1f}, naive {a_naive:.1f} (ratio {a_naive / a_fast:.5f})")
     print(f"speed-up {fast / naive:.1f}x; target >= 30 frames/s: {'met' if fast >= 30 else 'NOT met'}")
-    return 0
+    run_camera = CameraModel(width_px=576, height_px=240, px_per_mm=12.0)
+    ok = fast >= 30
+    for name in ("clean", "lab"):
+        realistic = FrameRenderer(run_camera, SceneStyle(seed=1), PRESETS[name])
+        realistic.render(poses, 0, bath=BathState(90.0, 1.6, 0.0))  # builds the wave grids once
+        rate = fps(lambda i, r=realistic: r.render(poses, i, bath=BathState(90.0, 1.6, i / 3.0)), 150)
+        line = f"default run's frame 576x240, realism {name!r}: {rate:.1f} frames/s"
+        if name == "lab":
+            ok &= rate >= 30
+            line += f"; target >= 30 frames/s: {'met' if rate >= 30 else 'NOT met'}"
+        print(line)
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Benchmark of spinner_tracker: accuracy, unwrapping, identity and speed.
 
-Run: ``.venv/bin/python bench/bench_tracker.py [--quick] [--part accuracy|unwrap|speed]``
-(single core; about two minutes on an idle machine).
+Run: ``.venv/bin/python bench/bench_tracker.py [--quick] [--part accuracy|realism|unwrap|speed]``
+(single core; about four minutes on an idle machine).
 
 Frames come from spinner_sim's renderer (real CAD outlines), never from the
 tracker's own model. The baseline, measured in the same run, is the paper's
@@ -12,6 +12,13 @@ without seeding (identity start), angles unwrapped with np.unwrap(3 theta) / 3.
    RMS <= 0.02 deg, max <= 0.1 deg; noise 20 DN, blur 2.5 px or 6 px/mm:
    RMS <= 0.1 deg). Two spinners turning at +0.9 and -1.3 rad/s, 3 fps.
 2. Identity: swaps counted over every rendered accuracy run (target: 0).
+   Realism, at the default run's camera (576 x 240 px, 12 px/mm, the reference pair
+   turning at 0.19 and 0.17 rad/s, 3 fps, 90 Hz, 1.6 g): clean frames, each effect
+   of the ``lab`` preset alone (waves, strobe jitter, shake, flicker, rim glints,
+   meniscus highlight) and all together (``lab``: targets RMS <= 0.03 deg, max <=
+   0.1 deg, zero slips, status OK throughout; clean: no worse than 0.013 deg RMS),
+   then the designed hard scenes of spinner_sim.hard_frames (an OK angle must be
+   a good angle); each beside the baseline on the same frames.
 3. Unwrapping: one hour at 3 fps, 3 % dropped frames, an 8 s gap every 5 min,
    speeds that drift, stop and reverse; angle stream only (target: 0 slips).
 4. Speed on one core: frames/s for 1280 x 1024 with 2, 8 and 32 spinners
@@ -37,6 +44,9 @@ sys.path[:0] = [str(ROOT / "spinner_sim"), str(ROOT / "spinner_tracker")]
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+from spinner_sim.hard_frames import CAMERA, SCENES, HardScene, render_scene  # noqa: E402
+from spinner_sim.hard_frames import CENTRES_MM as RUN_CENTRES_MM  # noqa: E402
+from spinner_sim.realism import PRESETS, CameraRealism  # noqa: E402
 from spinner_sim.render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose  # noqa: E402
 from spinner_tracker.angle import PERIOD_RAD  # noqa: E402
 from spinner_tracker.calibration import Calibration  # noqa: E402
@@ -142,6 +152,80 @@ def accuracy(label: str, px_per_mm: float, style: SceneStyle, frames: int, rms_t
     return ok, swaps
 
 
+def _lab_effect(name: str) -> CameraRealism:
+    """The lab preset with only one of its effects kept."""
+    lab, clean = PRESETS["lab"], PRESETS["clean"]
+    keep = {"waves": ("wave_gain", "exposure_s"), "strobe jitter": ("wave_gain", "exposure_s", "trigger_jitter_s"),
+            "shake": ("shake_px_per_g",), "flicker": ("flicker", "exposure_s"),
+            "glints": ("glint_dn", "glint_lobe_deg"), "meniscus": ("meniscus_dn", "meniscus_offset_mm")}[name]
+    return CameraRealism(**{**clean.__dict__, **{k: getattr(lab, k) for k in keep}})
+
+
+def realism_run(label: str, scene: HardScene, frames: int, targets: dict | None) -> tuple[bool, int]:
+    """Track one scene: per-spinner RMS and max (OK frames, from each spinner's first OK frame), statuses,
+    120-degree slips and OK frames off by > 0.1 deg; beside the unseeded-ECC baseline on the same frames."""
+    rendered = list(render_scene(scene, frames))
+    tracker = Tracker(TrackerConfig(calibration=Calibration(px_per_mm=12.0,
+                                                            centre_px=CAMERA.image_centre_px)))
+    errors, ok, ref = [], [], [None, None]
+    for k, (t, frame, truth) in enumerate(rendered):
+        ms = tracker.process(frame, t, k)
+        row, flags = [], []
+        for i, (m, theta) in enumerate(zip(ms, truth, strict=True)):
+            if ref[i] is None and str(m.status) == "OK":
+                ref[i] = theta - m.theta_rad
+            row.append(math.degrees(m.theta_rad + ref[i] - theta) if ref[i] is not None else math.nan)
+            flags.append(str(m.status) == "OK")
+        errors.append(row)
+        ok.append(flags)
+    err, ok_mask = np.array(errors), np.array(ok)
+    slips = int(np.nansum(np.abs(err) > 60.0))
+    good = np.where(ok_mask, err, np.nan)
+    counted = np.maximum(ok_mask.sum(axis=0), 1)
+    rms = np.where(ok_mask.any(axis=0), np.sqrt(np.nansum(good**2, axis=0) / counted), np.nan)
+    worst = np.where(ok_mask.any(axis=0), np.nanmax(np.where(ok_mask, np.abs(err), 0.0), axis=0), np.nan)
+    wrong_ok = int(np.sum(ok_mask & ~(np.abs(err) <= 0.1)))
+    not_ok = int((~ok_mask).sum())
+    centres = [tuple(CAMERA.lab_to_px(c)) for c in RUN_CENTRES_MM]
+    sizing = Tracker(TrackerConfig(calibration=Calibration(px_per_mm=12.0)))
+    sizing.process(rendered[0][1], 0.0, 0)
+    half = sizing.spinners[0].template.geometry.half_size_px if sizing.spinners and sizing.spinners[0].template \
+        else 76
+    baseline = UnseededEcc(rendered[0][1], centres, half)
+    raw = np.array([baseline.angles(f) for _, f, _ in rendered])
+    truth = np.array([th for _, _, th in rendered])
+    base = np.degrees(np.unwrap(3 * np.nan_to_num(raw), axis=0) / 3 - (truth - truth[0]))
+    base_rms = np.sqrt(np.mean(base**2, axis=0))
+    line = (f"    {label:22s} RMS {rms[0]:7.4f} {rms[1]:7.4f} deg  max {worst[0]:7.4f} {worst[1]:7.4f} deg  "
+            f"not OK {not_ok:3d}/{err.size}  OK off > 0.1 deg {wrong_ok:2d}  slips {slips}   "
+            f"baseline (unseeded ECC) RMS {base_rms[0]:7.3f} {base_rms[1]:7.3f} deg")
+    passed = True
+    if targets is not None:
+        passed = (rms.max() <= targets["rms"] and worst.max() <= targets.get("max", math.inf) and slips == 0
+                  and (not targets.get("all_ok") or not_ok == 0))
+        line += f"   target {targets['text']}  {'PASS' if passed else 'FAIL'}"
+    elif wrong_ok:
+        passed = False
+        line += "  FAIL (an OK angle off by more than 0.1 deg)"
+    print(line)
+    return passed, slips
+
+
+def realism(frames: int) -> bool:
+    ok = True
+    print("  default run's camera, each effect of the lab preset alone, then all (columns: spinner 1, 2):")
+    ok &= realism_run("clean", SCENES["clean"], frames,
+                      {"rms": 0.013, "text": "RMS <= 0.013 deg"})[0]
+    for effect in ("waves", "strobe jitter", "shake", "flicker", "glints", "meniscus"):
+        ok &= realism_run(effect, HardScene(effect, _lab_effect(effect)), frames, None)[0]
+    ok &= realism_run("lab (all together)", SCENES["lab"], frames,
+                      {"rms": 0.03, "max": 0.1, "all_ok": True, "text": "RMS <= 0.03, max <= 0.1 deg, all OK"})[0]
+    print("  designed hard scenes (spinner_sim.hard_frames): an OK angle must be within 0.1 deg")
+    for name in ("waves", "glints", "magnet_shadow", "meniscus", "all"):
+        ok &= realism_run(f"hard: {name}", SCENES[name], frames, None)[0]
+    return ok
+
+
 def true_speed(t: np.ndarray) -> np.ndarray:
     """Drifting speed that stops and reverses (|alpha| < 0.005 rad/s^2)."""
     return 0.22 * np.cos(2 * np.pi * t / 900.0) + 0.05 * np.sin(2 * np.pi * t / 130.0)
@@ -238,7 +322,7 @@ def speed(counts: tuple[int, ...], frames: int) -> bool:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer frames (a smoke run, not the figures)")
-    parser.add_argument("--part", choices=("all", "accuracy", "unwrap", "speed"), default="all",
+    parser.add_argument("--part", choices=("all", "accuracy", "realism", "unwrap", "speed"), default="all",
                         help="run one part only (default: all)")
     args = parser.parse_args()
     n = 30 if args.quick else 150
@@ -259,6 +343,9 @@ def main() -> int:
         print(f"2. identity swaps over all rendered accuracy runs: {swaps}   target 0  "
               f"{'PASS' if swaps == 0 else 'FAIL'}")
         results.append(swaps == 0)
+    if args.part in ("all", "realism"):
+        print("2b. realism (spinner_sim.realism, spinner_sim.hard_frames):")
+        results.append(realism(45 if args.quick else 300))
     if args.part in ("all", "unwrap"):
         print("3. unwrapping:")
         results.append(unwrap_hour())

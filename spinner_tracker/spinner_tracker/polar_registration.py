@@ -57,6 +57,8 @@ STEP_TOL_PX = 3e-2
 """... and the centre step below this (px)."""
 LAMP_HALF_WIDTH = math.radians(15.0)
 """Edges facing the lamp within this angle are left out of the fit (rad)."""
+REBUILD_AT = (2, 3, 5)
+"""Frames in the template at which it is rebuilt before it is full (building costs a few ms)."""
 NOISE_HISTORY = 60
 NOISE_QUANTILE = 0.2
 SCREEN_SIGMAS = 3.0
@@ -264,17 +266,20 @@ class PolarTemplate:
         k = np.arange(spec.shape[1])
         self._frames.append(np.fft.irfft(spec * np.exp(1j * k * fit.delta_rad), n=self.n_phi, axis=1)
                             .astype(np.float32))
+        count = len(self._frames)
+        full = count >= self._max_frames
+        if count not in REBUILD_AT and not full:
+            return
         stack = np.stack(self._frames).astype(np.float64)
-        if len(self._frames) >= 3:  # the mean of the samples near the median (an outvoted glint is left out)
+        if count >= 3:  # the mean of the samples near the median (an outvoted glint is left out)
             near = np.abs(stack - np.median(stack, axis=0)) <= SCREEN_SIGMAS * self.noise_sigma
             self._mean = (stack * near).sum(axis=0) / np.maximum(near.sum(axis=0), 1)
+            self._reference_stale = True
         else:
             self._mean = stack.mean(axis=0)
         self._build()
-        if len(self._frames) >= self._max_frames:
+        if full:
             self._frames = None
-        if len(stack) >= 3:
-            self._reference_stale = True
 
     def update_reference(self, lamp_azimuth_rad: float | None) -> None:
         """Register the first frame against the template (edges facing the lamp left out) when the template

@@ -1,5 +1,6 @@
 """The tracker on the camera's realism: lab frames tracked, hard frames measured or flagged, quality that falls."""
 
+import itertools
 import math
 
 import numpy as np
@@ -71,4 +72,4 @@ def test_quality_falls_and_the_status_degrades_as_a_shadow_grows():
     assert all(abs(e) <= 0.1 for _, s, _, e in rows if s == Status.OK)
     assert rows[7][1] == Status.OK and rows[-1][1] != Status.OK
     assert qualities[0] > 0.9 > qualities[-1]
-    assert all(b <= a + 0.05 for a, b in zip(qualities, qualities[1:], strict=False))  # falls, give or take
+    assert all(b <= a + 0.05 for a, b in itertools.pairwise(qualities))  # falls, give or take

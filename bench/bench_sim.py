@@ -61,7 +61,7 @@ def bench_kernel_build() -> None:
     table = D.force_table(p.fluid, p.drive, p.alpha, m, lo, hi)
     t = time.perf_counter()
     for k in range(100):
-        D.force_table(p.fluid, Drive(p.drive.f_hz, 1.0 + 0.005 * k), p.alpha, m, lo, hi)
+        D.force_table(p.fluid, Drive(p.drive.frequency_hz, 1.0 + 0.005 * k), p.alpha, m, lo, hi)
     t_gamma = (time.perf_counter() - t) / 100
     print(f"new acceleration at a known frequency (table scaled by gamma^2): {t_gamma * 1e6:.0f} us")
     print(f"kernel build for a new drive over r in [{lo:.2f}, {hi:.2f}] mm: "

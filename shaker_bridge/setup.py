@@ -27,5 +27,9 @@ setup(
         "spinner_lab.verbs": [
             "shaker = shaker_bridge.cli:ShakerVerb",
         ],
+        "spinner_lab.shaker_backends": [
+            "sim = shaker_bridge.backends.sim:SimBackend",
+            "nidaqmx = shaker_bridge.backends.nidaqmx_backend:NidaqmxBackend",
+        ],
     },
 )

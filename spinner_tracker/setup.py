@@ -27,5 +27,11 @@ setup(
         "spinner_lab.verbs": [
             "track = spinner_tracker.cli:TrackVerb",
         ],
+        "spinner_lab.frame_sources": [
+            "folder = spinner_tracker.sources.files:ImageFolderSource",
+            "video = spinner_tracker.sources.files:VideoFileSource",
+            "genicam = spinner_tracker.sources.genicam:GenICamSource",
+            "aravis = spinner_tracker.sources.aravis:AravisSource",
+        ],
     },
 )

@@ -6,7 +6,9 @@
 Starts from rest, ramps to the set point (default 0.2 g/s, slow final 2 %) and holds
 it; one CSV row per control update. ``--inject NAME@SECONDS[:key=value,...]`` takes
 the sim's hooks (``shaker_bridge.backends.sim.SIM_HOOKS``) plus ``heartbeat_loss``
-(this command stops sending command heartbeats) and ``abort``.
+(this command stops sending command heartbeats) and ``abort``. ``--backend`` takes any
+backend registered in the entry-point group ``spinner_lab.shaker_backends``;
+``--backend-param NAME=VALUE`` sets one of that backend's own parameters.
 """
 
 from __future__ import annotations
@@ -16,35 +18,61 @@ import csv
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
+from spinner_common.params import checked_value
 from spinner_common.verbs import CliError, Verb
 
-from shaker_bridge.backends import BACKEND_NAMES, DaqUnavailableError, make_backend
+from shaker_bridge import injection
+from shaker_bridge.backends import DaqUnavailableError, backend_class, backend_names
 from shaker_bridge.config import build_config
 from shaker_bridge.controller import ControllerConfig, ShakerController, StatusRecord
 from shaker_bridge.safety import DEFAULT_TABLE
 
 CLI_EVENTS = ("heartbeat_loss", "abort")
+BACKEND_OPTIONS = ("seed", "device")
+"""Options of this command that set the backend parameter of the same name, if it has one."""
 
 
 def parse_injection(text: str) -> tuple[str, float, dict[str, float]]:
-    """``NAME@SECONDS[:key=value,...]`` -> (name, seconds, params)."""
-    head, _, opts = text.partition(":")
-    name, sep, when = head.partition("@")
+    """``NAME@SECONDS[:key=value,...]`` -> (name, seconds, params); CliError if malformed."""
     try:
-        if not sep:
-            raise ValueError
-        t_s = float(when)
-        params = {}
-        for item in filter(None, opts.split(",")):
-            k, eq, v = item.partition("=")
-            if not eq:
-                raise ValueError
-            params[k.strip()] = float(v)
-    except ValueError:
-        raise CliError(f"--inject {text!r}: expected NAME@SECONDS[:key=value,...]") from None
-    return name.strip(), t_s, params
+        return injection.parse_injection(text)
+    except ValueError as exc:
+        raise CliError(f"--inject: {exc}") from None
+
+
+def backend_arguments(name: str, args: argparse.Namespace) -> dict[str, Any]:
+    """The constructor keywords of backend ``name``'s own parameters, checked against its ParamSpecs.
+
+    From ``--backend-param NAME=VALUE`` (values read as YAML scalars), else from the option of
+    the same name (``--seed``, ``--device``), else the declared default. CliError naming the
+    problem (unknown backend or parameter, wrong type, out of range).
+    """
+    try:
+        specs = {s.name: s for s in backend_class(name).PARAMS}
+    except ValueError as exc:
+        raise CliError(f"--backend: {exc}") from None
+    given: dict[str, Any] = {}
+    for item in args.backend_param:
+        key, eq, text = item.partition("=")
+        if not eq or key.strip() not in specs:
+            known = ", ".join(sorted(specs)) or "none"
+            raise CliError(f"--backend-param {item!r}: expected NAME=VALUE with NAME a parameter of the "
+                           f"{name} backend ({known})")
+        given[key.strip()] = yaml.safe_load(text)
+    values = {}
+    for key, spec in specs.items():
+        value = given.get(key, getattr(args, key) if key in BACKEND_OPTIONS else None)
+        if value is None:
+            continue
+        typed, problem = checked_value(spec, value, f"--backend-param {key}")
+        if problem:
+            raise CliError(problem)
+        values[key] = typed
+    return values
 
 
 def write_log(path: Path, rows: list[StatusRecord]) -> None:
@@ -93,11 +121,15 @@ class ShakerVerb(Verb):
     help = "Run the shaker controller standalone (sim plant or NI DAQ), log one CSV row per update."
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("--backend", choices=BACKEND_NAMES, default="sim")
-        parser.add_argument("--f-hz", type=float, required=True, help="drive frequency (Hz)")
+        parser.add_argument("--backend", choices=backend_names(), default="sim",
+                            help="a registered backend (entry-point group spinner_lab.shaker_backends)")
+        parser.add_argument("--backend-param", action="append", default=[], metavar="NAME=VALUE",
+                            help="one of the backend's own parameters, e.g. seed=3 (repeatable)")
+        parser.add_argument("--f-hz", "--frequency-hz", dest="f_hz", type=float, required=True,
+                            help="drive frequency (Hz)")
         parser.add_argument("--gamma-g", type=float, required=True, help="peak acceleration set point (g)")
         parser.add_argument("--duration-s", type=float, required=True, help="run length on the sample clock (s)")
-        parser.add_argument("--seed", type=int, default=0, help="sim seed")
+        parser.add_argument("--seed", type=int, default=None, help="sim seed (a backend parameter; default 0)")
         parser.add_argument("--inject", action="append", default=[], metavar="NAME@SECONDS",
                             help="sim hook or heartbeat_loss/abort at a time, e.g. gain_step@20 (repeatable)")
         parser.add_argument("--out", type=Path, required=True, help="CSV log")
@@ -113,7 +145,7 @@ class ShakerVerb(Verb):
                             help="sensor sensitivities (V/g), negative for an inverted sensor "
                                  "(default with sim: the rig's commissioned values)")
         parser.add_argument("--heartbeat-timeout-s", type=float, default=1.0)
-        parser.add_argument("--device", default="Dev1", help="NI device name (nidaqmx backend)")
+        parser.add_argument("--device", default=None, help="NI device name (nidaqmx backend; default Dev1)")
 
     def main(self, args: argparse.Namespace) -> int:
         for name in ("f_hz", "gamma_g", "duration_s", "ramp_g_s", "block_s", "heartbeat_timeout_s"):
@@ -121,21 +153,18 @@ class ShakerVerb(Verb):
             if not (math.isfinite(v) and v > 0):
                 raise CliError(f"--{name.replace('_', '-')} must be > 0, got {v!r}")
         events = [parse_injection(s) for s in args.inject]
+        own = backend_arguments(args.backend, args)
         try:
-            if args.backend == "sim":
-                backend = make_backend("sim", block_s=args.block_s, seed=args.seed)
-            else:
-                backend = make_backend("nidaqmx", block_s=args.block_s, device=args.device)
-        except DaqUnavailableError as exc:
+            backend = backend_class(args.backend)(block_s=args.block_s, **own)
+        except (DaqUnavailableError, ValueError) as exc:
             raise CliError(str(exc)) from None
         for name, t_s, params in events:
             if name in CLI_EVENTS:
                 continue
-            if args.backend != "sim":
-                raise CliError(f"--inject {name}: only the sim backend takes injections")
             try:
                 backend.inject(name, t_s, **params)
             except ValueError as exc:
+                backend.close()
                 raise CliError(f"--inject: {exc}") from None
         try:
             config = build_config(

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from shaker_bridge.backends.base import ShakerBackend
 from shaker_bridge.controller import ControllerConfig
-from shaker_bridge.drive_map import DEFAULT_SIM_MAP, DriveMap
+from shaker_bridge.drive_map import DriveMap
 from shaker_bridge.estimator import SensorCalibration
 from shaker_bridge.faults import FaultLimits
 from shaker_bridge.safety import DEFAULT_TABLE, FaradayTable, SafetyCeiling
@@ -37,26 +37,24 @@ def build_config(
 ) -> ControllerConfig:
     """Controller configuration for ``backend``.
 
-    Defaults for the sim backend: its commissioned (true) calibration and the shipped
-    sim drive map. The hardware needs both given explicitly. ``overrides`` go to
+    Defaults come from the backend (the sim: its commissioned, true calibration and the
+    shipped sim drive map); the hardware needs both given explicitly. ``overrides`` go to
     :class:`ControllerConfig` (e.g. ``gain_exponent``, ``stop_s``).
     """
-    from shaker_bridge.backends.sim import SimBackend
-
-    is_sim = isinstance(backend, SimBackend)
     if calibration_v_per_g is not None:
         calibration = calibration_from_signed(calibration_v_per_g)
-    elif is_sim:
-        calibration = backend.true_calibration()
     else:
-        raise ValueError("calibration_v_per_g is required for hardware backends (commissioned sensitivities)")
-    if drive_map_path is None and not is_sim:
+        calibration = backend.commissioned_calibration()
+        if calibration is None:
+            raise ValueError("calibration_v_per_g is required for hardware backends (commissioned sensitivities)")
+    drive_map_path = drive_map_path or backend.default_drive_map
+    if drive_map_path is None:
         raise ValueError("drive_map_path is required for hardware backends (run a commissioning sweep)")
     if heartbeat_timeout_s is not None and not heartbeat_timeout_s > 0:
         raise ValueError(f"heartbeat_timeout_s must be > 0 or None, got {heartbeat_timeout_s!r}")
     return ControllerConfig(
         calibration=calibration,
-        drive_map=DriveMap.load(drive_map_path or DEFAULT_SIM_MAP),
+        drive_map=DriveMap.load(drive_map_path),
         ceiling=SafetyCeiling(FaradayTable.load(faraday_table_path), ceiling_g, margin),
         limits=FaultLimits(heartbeat_timeout_s=heartbeat_timeout_s),
         ramp_g_s=ramp_g_s,

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import brentq
 
 G_M_S2 = 9.80665
 DATA_DIR = Path(__file__).resolve().parent / "data"
@@ -37,6 +36,8 @@ class Fluid:
 
 def faraday_wavenumber_m(f_hz: float, fluid: Fluid) -> float:
     """k with omega(k) = pi f (the subharmonic response), omega^2 = (g k + sigma k^3 / rho) tanh(k h)."""
+    from scipy.optimize import brentq  # here: scipy.optimize is slow to import, and the run's checks load this module
+
     w = math.pi * f_hz
 
     def disp(k: float) -> float:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 import threading
 from array import array
-from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -30,7 +29,6 @@ from spinner_common.node_utils import (
     DIAG_ERROR,
     DIAG_OK,
     DIAG_WARN,
-    ParamSpec,
     declare_parameters,
     diagnostic_status,
     run_node,
@@ -42,11 +40,12 @@ from spinner_interfaces.msg import AccelBlock
 from spinner_interfaces.msg import ShakerState as ShakerStateMsg
 from spinner_interfaces.srv import SetDrive
 
-from .backends import make_backend
-from .cli import parse_injection
+from .backends import backend_class
 from .config import build_config
 from .controller import ShakerController, StatusRecord
 from .faults import FaultCode
+from .injection import parse_injection
+from .node_params import BACKEND, node_param_specs
 from .safety import DEFAULT_TABLE
 from .states import ShakerState
 
@@ -57,30 +56,6 @@ STATE_CODES = {
     ShakerState.STOPPING: ShakerStateMsg.STATE_STOPPING,
     ShakerState.FAULT: ShakerStateMsg.STATE_FAULT,
 }
-
-PARAMS = [
-    ParamSpec("backend", "sim", "DAQ backend: sim (simulated plant) or nidaqmx (the rig)", read_only=True),
-    ParamSpec("frequency_hz", 90.0, "drive frequency at start-up, Hz", 10.0, 500.0),
-    ParamSpec("gamma_g", 1.6, "peak acceleration set point at start-up, g", 0.0, 5.0),
-    ParamSpec("ramp_g_s", 0.2, "set-point ramp rate, g/s", 0.001, 5.0),
-    ParamSpec("autostart", False, "ramp to gamma_g at start-up (else wait for shaker/set_drive)"),
-    ParamSpec("ceiling_g", 3.0, "user ceiling on the acceleration, g (the Faraday margin may be lower)", 0.0, 10.0),
-    ParamSpec("margin", 0.85, "fraction of the Faraday threshold the ceiling stays below", 0.1, 1.0),
-    ParamSpec("faraday_table_file", "", "CSV of the fluid's Faraday threshold by frequency ('' = shipped)"),
-    ParamSpec("drive_map_file", "", "CSV drive-per-g map from a commissioning sweep ('' = sim default)"),
-    ParamSpec("calibration_v_per_g", [0.0, 0.0], "signed sensitivities of the two accelerometers, V/g "
-              "(zeros: the sim's commissioned values; required on hardware)"),
-    ParamSpec("heartbeat_timeout_s", 0.0, "cut the drive when no heartbeat or command for this long, s (0 = off)",
-              0.0, 3600.0),
-    ParamSpec("block_s", 0.05, "control block length, s (one update per block)", 0.01, 1.0),
-    ParamSpec("sample_rate_hz", 10000.0, "DAQ sample rate, Hz", 1000.0, 200000.0),
-    ParamSpec("accel_batch_s", 0.1, "length of each shaker/accel message, s", 0.01, 2.0),
-    ParamSpec("seed", 0, "seed of the simulated plant", 0, 2**31 - 1),
-    ParamSpec("device", "Dev1", "NI-DAQmx device name (nidaqmx backend)"),
-    ParamSpec("inject", [""], "sim fault injections NAME@SECONDS[:key=value,...], e.g. accel_loss@30"),
-    ParamSpec("frame_id", "shaker", "frame_id of published messages"),
-]
-
 
 def state_message(rec: StatusRecord, header: Header, ceiling_g: float, backend: str) -> ShakerStateMsg:
     """ShakerState from one controller update."""
@@ -104,23 +79,20 @@ class ShakerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("shaker_bridge")
-        v = self.v = declare_parameters(self, PARAMS)
-        kwargs: dict[str, Any] = {"block_s": v["block_s"], "sample_rate_hz": v["sample_rate_hz"]}
-        if v["backend"] == "sim":
-            kwargs["seed"] = v["seed"]
-        elif v["backend"] == "nidaqmx":
-            kwargs["device"] = v["device"]
-        self.backend = make_backend(v["backend"], **kwargs)
+        backend = declare_parameters(self, [BACKEND], complete=False)["backend"]
+        specs = node_param_specs(backend)
+        v = self.v = {"backend": backend, **declare_parameters(self, specs[1:])}
+        injections = [parse_injection(text) for text in filter(None, v["inject"])]
+        cls = backend_class(backend)
+        own = {spec.name: v[spec.name] for spec in cls.PARAMS}
+        self.backend = cls(block_s=v["block_s"], sample_rate_hz=v["sample_rate_hz"], **own)
         calib = tuple(v["calibration_v_per_g"])
         self.controller = ShakerController(self.backend, build_config(
             self.backend, calibration_v_per_g=None if calib == (0.0, 0.0) else calib,
             drive_map_path=v["drive_map_file"] or None, faraday_table_path=v["faraday_table_file"] or DEFAULT_TABLE,
             ceiling_g=v["ceiling_g"], margin=v["margin"], ramp_g_s=v["ramp_g_s"],
             heartbeat_timeout_s=v["heartbeat_timeout_s"] or None))
-        for text in filter(None, v["inject"]):
-            if v["backend"] != "sim":
-                raise ValueError("inject is only for the sim backend")
-            name, at_s, params = parse_injection(text)
+        for name, at_s, params in injections:
             self.backend.inject(name, at_s, **params)
         self.pub_state = self.create_publisher(ShakerStateMsg, "shaker/state", DATA_QOS_DEPTH)
         self.pub_accel = self.create_publisher(AccelBlock, "shaker/accel", DATA_QOS_DEPTH)
@@ -141,7 +113,7 @@ class ShakerNode(Node):
             if not ok:
                 raise ValueError(f"start-up set point refused: {reason}")
         self._stop = threading.Event()
-        if v["backend"] == "sim":
+        if self.backend.paced_by_node_clock:
             self._clock_start_ns: int | None = None
             self.create_timer(v["block_s"], self._sim_tick)
         else:

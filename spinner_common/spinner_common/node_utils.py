@@ -28,20 +28,59 @@ DIAG_ERROR = DiagnosticStatus.ERROR
 DIAG_STALE = DiagnosticStatus.STALE
 
 
-def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+def declare_parameters(node: Node, specs: Iterable[ParamSpec], complete: bool = True) -> dict[str, Any]:
     """Declare every spec on ``node``; return the current values by name.
 
-    Raises ValueError naming the parameter if a value given at start-up (command
-    line or YAML) is out of range, so a misconfigured node refuses to start.
+    Raises ValueError naming the parameter if a value given at start-up (command line or
+    YAML) has the wrong type or is out of range, so a misconfigured node refuses to start.
+    With ``complete`` (these are the last of the node's parameters), a value given for a
+    parameter the node never declares is refused too (:func:`refuse_undeclared_parameters`).
     """
+    from rclpy.exceptions import ParameterException
+
     values: dict[str, Any] = {}
     for spec in specs:
-        value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+        given = _overrides(node).get(spec.name)
+        if given is not None:
+            try:
+                spec.coerce(given.value)
+            except ValueError as exc:
+                raise ValueError(f"parameter {exc}") from None
+            problem = spec.check(given.value)
+            if problem:
+                raise ValueError(problem)
+        try:
+            value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+        except ParameterException as exc:
+            raise ValueError(f"parameter {spec.name}: {exc}") from None
         problem = spec.check(value)
         if problem:
             raise ValueError(problem)
         values[spec.name] = value
+    if complete:
+        refuse_undeclared_parameters(node)
     return values
+
+
+def _overrides(node: Node) -> dict[str, Parameter]:
+    """The parameter values given to ``node`` at start-up (command line, parameter files), by name.
+
+    rclpy keeps them in ``Node._parameter_overrides`` and offers no public accessor (Jazzy).
+    """
+    return node._parameter_overrides
+
+
+def given_parameters(node: Node) -> set[str]:
+    """Names of the parameters given a value at start-up (as opposed to their defaults)."""
+    return set(_overrides(node))
+
+
+def refuse_undeclared_parameters(node: Node) -> None:
+    """ValueError naming every parameter given at start-up that ``node`` has not declared."""
+    unknown = sorted(name for name in _overrides(node) if not node.has_parameter(name))
+    if unknown:
+        known = ", ".join(sorted(node.list_parameters([], 0).names))
+        raise ValueError(f"{node.get_name()} has no parameter(s) {', '.join(unknown)} (declared: {known})")
 
 
 class ParameterGuard:

@@ -1,9 +1,10 @@
 """``spinner-lab`` verbs of the model: simulate, force-profile, sweep, torque-map.
 
 Parameters start from the paper's reference values (``params.SimParams``), then a
-run YAML (``--config``), then ``--set key=value`` overrides (dotted keys, e.g.
-``drive.f_hz=70`` or ``spinners.1.theta0_rad=0.9``), then the dedicated options of
-each verb. Bad input raises ``CliError`` with one clear line.
+YAML file (``--config``: the model's own layout, or a ``spinner-lab run`` description,
+whose spinners, drive and duration are used), then ``--set key=value`` overrides (dotted
+keys, e.g. ``drive.frequency_hz=70`` or ``spinners.1.theta0_rad=0.9``), then the
+dedicated options of each verb. Bad input raises ``CliError`` with one clear line.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 from spinner_common.verbs import CliError, Verb
 
 from . import params as P
+from .run_section import is_run_description, model_config
 
 
 def _floats(text: str, name: str) -> list[float]:
@@ -32,9 +34,10 @@ def _floats(text: str, name: str) -> list[float]:
 
 
 def _add_config_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", type=Path, help="run YAML (layout of spinner_sim.params.from_dict)")
+    parser.add_argument("--config", type=Path, help="model YAML (layout of spinner_sim.params.from_dict) or a "
+                        "spinner-lab run description (its spinners, drive and duration_s)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help="override one parameter by dotted key, e.g. drive.f_hz=70 (repeatable)")
+                        help="override one parameter by dotted key, e.g. drive.frequency_hz=70 (repeatable)")
 
 
 def _config_dict(args: argparse.Namespace) -> dict[str, Any]:
@@ -47,6 +50,11 @@ def _config_dict(args: argparse.Namespace) -> dict[str, Any]:
             raw = P.read_yaml_dict(args.config)
         except (OSError, ValueError) as exc:
             raise CliError(str(exc)) from None
+        if is_run_description(raw):
+            try:
+                raw = model_config(raw)
+            except ValueError as exc:
+                raise CliError(f"--config {args.config} (a run description): {exc}") from None
     try:
         return P.from_dict(P.apply_overrides(raw, args.overrides)).to_dict()
     except ValueError as exc:
@@ -76,7 +84,7 @@ class SimulateVerb(Verb):
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         _add_config_options(parser)
         parser.add_argument("--out", type=Path, required=True, help="trajectory CSV to write")
-        parser.add_argument("--f-hz", type=float, help="drive frequency, Hz")
+        parser.add_argument("--f-hz", "--frequency-hz", dest="f_hz", type=float, help="drive frequency, Hz")
         parser.add_argument("--gamma-g", type=float, help="peak bath acceleration, units of g")
         parser.add_argument("--d-mm", type=float, help="centre spacing of a pair on the x axis, mm")
         parser.add_argument("--theta0", help="initial angles, comma list, rad (one per spinner)")
@@ -97,7 +105,7 @@ class SimulateVerb(Verb):
         drive = data.setdefault("drive", {})
         integ = data.setdefault("integrator", {})
         for opt, section, key in (
-            ("f_hz", drive, "f_hz"), ("gamma_g", drive, "gamma_g"), ("t_end_s", integ, "t_end_s"),
+            ("f_hz", drive, "frequency_hz"), ("gamma_g", drive, "gamma_g"), ("t_end_s", integ, "t_end_s"),
             ("rtol", integ, "rtol"), ("atol", integ, "atol"), ("method", integ, "method"),
             ("sample_hz", integ, "sample_hz"),
         ):
@@ -164,7 +172,8 @@ class ForceProfileVerb(Verb):
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         _add_config_options(parser)
-        parser.add_argument("--f-hz", type=float, required=True, help="drive frequency, Hz")
+        parser.add_argument("--f-hz", "--frequency-hz", dest="f_hz", type=float, required=True,
+                            help="drive frequency, Hz")
         parser.add_argument("--gamma-g", type=float, required=True, help="peak bath acceleration, units of g")
         parser.add_argument("--r-mm", help="distances, comma list, mm")
         parser.add_argument("--r-min-mm", type=float, help="first distance of an evenly spaced range, mm")
@@ -191,7 +200,7 @@ class ForceProfileVerb(Verb):
         if not np.all(np.isfinite(r) & (r > 0.0)):
             raise CliError("distances must be finite and > 0 mm")
         data = _config_dict(args)
-        data.setdefault("drive", {}).update(f_hz=args.f_hz, gamma_g=args.gamma_g)
+        data.setdefault("drive", {}).update(frequency_hz=args.f_hz, gamma_g=args.gamma_g)
         params = _params(data)
         force_n = force_profile_n(params, r)
         with open(args.out, "w") as fh:

@@ -45,7 +45,7 @@ def point_source_force(fluid: Fluid, drive: Drive, alpha: float, point_mass: flo
     from .wave_force import PointSourceForce
 
     return PointSourceForce(
-        f_hz=drive.f_hz,
+        f_hz=drive.frequency_hz,
         gamma_g=drive.gamma_g,
         rho_g_mm3=fluid.rho_g_mm3,
         sigma_g_s2=fluid.sigma_g_s2,
@@ -63,7 +63,7 @@ def force_table(fluid: Fluid, drive: Drive, alpha: float, point_mass: float, r_m
     per frequency and range at gamma = 1 g and scaled: following the shaker's
     acceleration costs no rebuild.
     """
-    unit = _unit_force_table(fluid, drive.f_hz, alpha, point_mass, r_min_mm, r_max_mm)
+    unit = _unit_force_table(fluid, drive.frequency_hz, alpha, point_mass, r_min_mm, r_max_mm)
     return unit.scaled(drive.gamma_g**2)
 
 

@@ -23,6 +23,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from .outlines import DESIGNS
+
 ARM_LENGTH_MM = 5.7  # long-arm length L
 POINTS_PER_ARM = 8
 ARM_LINE_DEG = 20.0
@@ -39,8 +41,6 @@ def _rotation(angle_rad: float) -> np.ndarray:
 
 @lru_cache(maxsize=4)
 def _skeleton_cached(design: str, chirality: int) -> np.ndarray:
-    from .params import DESIGNS
-
     if design not in DESIGNS:
         raise ValueError(f"design must be one of {DESIGNS}, got {design!r}")
     if isinstance(chirality, bool) or chirality not in (1, -1):

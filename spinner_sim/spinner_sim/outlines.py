@@ -14,6 +14,7 @@ from importlib import resources
 import numpy as np
 
 DESIGNS: tuple[str, ...] = ("main", "phase_lock", "phase_drift")
+"""Spinner designs (CAD moulds MainSpinnerDesign, KuramotoPhaseLock, KuramotoPhaseDrift): the one list."""
 
 
 @functools.cache
@@ -39,6 +40,12 @@ def load_outline(design: str, chirality: int = 1) -> np.ndarray:
     if chirality == -1:
         poly = (poly * np.array([-1.0, 1.0]))[::-1].copy()
     return poly
+
+
+@functools.cache
+def outline_radius_mm(design: str) -> float:
+    """Largest distance of the outline of ``design`` from its rotation centre, mm (either chirality)."""
+    return float(np.max(np.hypot(*load_outline(design).T)))
 
 
 def polygon_area_mm2(poly: np.ndarray) -> float:

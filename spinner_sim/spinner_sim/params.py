@@ -7,8 +7,10 @@ speed 0.19 rad/s, six revolutions, RK45 at rtol 1e-3 / atol 1e-6.
 
 Build it in code, from a nested dict (:func:`from_dict`), from YAML
 (:func:`load_yaml`), and change single values with dotted ``key=value`` overrides
-(:func:`apply_overrides`), e.g. ``drive.f_hz=70`` or ``spinners.1.theta0_rad=0.9``.
-Every invalid value raises ``ValueError`` naming the field.
+(:func:`apply_overrides`), e.g. ``drive.frequency_hz=70`` or ``spinners.1.theta0_rad=0.9``.
+Every invalid value raises ``ValueError`` naming the field. Keys follow the lab's one
+vocabulary (``frequency_hz``, ``gamma_g``, ``d_mm``); the earlier ``drive.f_hz`` and
+``spacing_mm`` are still read as aliases (:data:`KEY_ALIASES`).
 """
 
 from __future__ import annotations
@@ -23,10 +25,10 @@ from typing import Any
 import yaml
 from spinner_common.validate import finite, positive
 
+from .outlines import DESIGNS, outline_radius_mm
 from .wave_force import ALPHA, G_MM_S2, MU_G_MM_S, RHO_G_MM3, SIGMA_G_S2
 
-DESIGNS = ("main", "phase_lock", "phase_drift")
-"""Spinner designs (CAD moulds MainSpinnerDesign, KuramotoPhaseLock, KuramotoPhaseDrift)."""
+__all__ = ["DESIGNS"]  # the designs are the shipped outlines' (spinner_sim.outlines); re-exported here
 
 METHODS = ("RK45", "DOP853")
 """Dormand-Prince integrators of scipy.integrate.solve_ivp offered here."""
@@ -62,11 +64,11 @@ class Fluid:
 class Drive:
     """Shaker drive: frequency in Hz, peak acceleration in units of g (gamma/g)."""
 
-    f_hz: float = REF_F_HZ
+    frequency_hz: float = REF_F_HZ
     gamma_g: float = REF_GAMMA_G
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "f_hz", positive("drive.f_hz", self.f_hz))
+        object.__setattr__(self, "frequency_hz", positive("drive.frequency_hz", self.frequency_hz))
         gamma = finite("drive.gamma_g", self.gamma_g)
         if gamma < 0.0:
             raise ValueError(f"drive.gamma_g must be >= 0, got {self.gamma_g!r}")
@@ -158,7 +160,9 @@ class SimParams:
     of the equation of motion); ``mass_g`` is M, kept for reference only (not used by
     the wave force). ``cutoff_mm``: spinner pairs whose centres are farther apart are
     skipped (``None``: all pairs interact); see ``dynamics.cutoff_error_bound``.
-    ``min_gap_mm``: required clearance between the skeleton discs of two spinners.
+    ``min_gap_mm``: required clearance between two spinners' bodies: centres must be more than
+    the two outline radii (the real bodies, :func:`spinner_sim.outlines.outline_radius_mm`) plus
+    ``min_gap_mm`` apart, else their arms would touch.
     """
 
     fluid: Fluid = field(default_factory=Fluid)
@@ -173,8 +177,6 @@ class SimParams:
     min_gap_mm: float = 0.0
 
     def __post_init__(self) -> None:
-        from .geometry import max_radius_mm  # local import: geometry imports this module's constants
-
         spinners = tuple(self.spinners)
         if len(spinners) < 1:
             raise ValueError("spinners must hold at least one spinner")
@@ -191,7 +193,7 @@ class SimParams:
         object.__setattr__(self, "min_gap_mm", gap)
         if self.cutoff_mm is not None:
             object.__setattr__(self, "cutoff_mm", positive("cutoff_mm", self.cutoff_mm))
-        _check_spacing(checked, 2.0 * max_radius_mm() + gap)
+        check_spacing(checked, gap)
 
     @property
     def n(self) -> int:
@@ -209,12 +211,17 @@ class SimParams:
         return d
 
 
-def _check_spacing(spinners: Sequence[Spinner], min_distance_mm: float) -> None:
-    """Refuse coincident or overlapping spinners (centre distance <= ``min_distance_mm``)."""
+def check_spacing(spinners: Sequence[Spinner], min_gap_mm: float = 0.0) -> None:
+    """Refuse coincident spinners or spinners whose arms would touch (ValueError naming both).
+
+    The limit is twice the largest outline radius of the designs present plus ``min_gap_mm``
+    (checked once, here: the model, the simulator node and the run use it).
+    """
     import numpy as np
 
     if len(spinners) < 2:
         return
+    min_distance_mm = 2.0 * max(outline_radius_mm(s.design) for s in spinners) + min_gap_mm
     c = np.array([s.position_mm for s in spinners], dtype=float)
     # Sort by x so that only neighbours within min_distance in x need checking (O(N log N)).
     order = np.argsort(c[:, 0], kind="stable")
@@ -227,14 +234,35 @@ def _check_spacing(spinners: Sequence[Spinner], min_distance_mm: float) -> None:
         bad = np.nonzero(dist <= min_distance_mm)[0]
         if bad.size:
             a, b = sorted((int(order[k]), int(order[k + 1 + bad[0]])))
-            what = "coincide" if dist[bad[0]] == 0.0 else "overlap"
+            what = "coincide" if dist[bad[0]] == 0.0 else "overlap: their arms would touch"
             raise ValueError(
                 f"spinners.{a}.position_mm and spinners.{b}.position_mm {what}: centre distance "
-                f"{dist[bad[0]]:.6g} mm <= {min_distance_mm:.6g} mm (2 x skeleton radius + min_gap_mm)"
+                f"{dist[bad[0]]:.6g} mm <= {min_distance_mm:.6g} mm (2 x outline radius + min_gap_mm)"
             )
 
 
 _SECTIONS: dict[str, type] = {"fluid": Fluid, "drive": Drive, "integrator": Integrator}
+
+KEY_ALIASES: dict[str, str] = {"drive.f_hz": "drive.frequency_hz", "spacing_mm": "d_mm"}
+"""Earlier config keys, still read: alias -> key."""
+
+
+def _unalias(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of ``data`` with the aliased keys of :data:`KEY_ALIASES` renamed (ValueError if both given)."""
+    out = dict(data)
+    for alias, key in KEY_ALIASES.items():
+        *parent, leaf = alias.split(".")
+        _, _, new_leaf = key.rpartition(".")
+        holder = out
+        if parent:
+            if not isinstance(out.get(parent[0]), Mapping) or leaf not in out[parent[0]]:
+                continue
+            holder = out[parent[0]] = dict(out[parent[0]])
+        if leaf in holder:
+            if new_leaf in holder:
+                raise ValueError(f"give either {key} or its alias {alias}, not both")
+            holder[new_leaf] = holder.pop(leaf)
+    return out
 
 
 def _build(cls: type, data: Any, name: str) -> Any:
@@ -259,27 +287,27 @@ def from_dict(data: Mapping[str, Any] | None) -> SimParams:
     """Build validated :class:`SimParams` from a nested mapping; missing keys keep defaults.
 
     ``spinners`` is a list of mappings (fields of :class:`Spinner`); instead of it,
-    ``spacing_mm`` places the reference pair at that spacing.
+    ``d_mm`` places the reference pair at that centre spacing.
     """
-    data = dict(data or {})
+    data = _unalias(data or {})
     kwargs: dict[str, Any] = {}
-    spacing = data.pop("spacing_mm", None)
+    spacing = data.pop("d_mm", None)
     if "spinners" in data:
         if spacing is not None:
-            raise ValueError("give either spinners or spacing_mm, not both")
+            raise ValueError("give either spinners or d_mm, not both")
         raw = data.pop("spinners")
         if not isinstance(raw, Sequence) or isinstance(raw, str | bytes):
             raise ValueError(f"spinners must be a list of spinner mappings, got {raw!r}")
         kwargs["spinners"] = tuple(_build(Spinner, s, f"spinners.{i}") for i, s in enumerate(raw))
     elif spacing is not None:
-        kwargs["spinners"] = reference_spinners(positive("spacing_mm", spacing))
+        kwargs["spinners"] = reference_spinners(positive("d_mm", spacing))
     for key, cls in _SECTIONS.items():
         if key in data:
             kwargs[key] = _build(cls, data.pop(key), key)
     known = {f.name for f in dataclasses.fields(SimParams)}
     unknown = sorted(set(data) - known)
     if unknown:
-        raise ValueError(f"unknown field {unknown[0]} (known: {', '.join(sorted(known | {'spacing_mm'}))})")
+        raise ValueError(f"unknown field {unknown[0]} (known: {', '.join(sorted(known | {'d_mm'}))})")
     kwargs.update(data)
     return SimParams(**kwargs)
 
@@ -309,15 +337,16 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[s
     """
     import copy
 
-    out: dict[str, Any] = copy.deepcopy(dict(data))
+    out: dict[str, Any] = _unalias(copy.deepcopy(dict(data)))
     if "spinners" not in out and any(o.split("=", 1)[0].startswith("spinners.") for o in overrides):
-        spacing = out.pop("spacing_mm", REF_SPACING_MM)
+        spacing = out.pop("d_mm", REF_SPACING_MM)
         out["spinners"] = [dataclasses.asdict(s) for s in reference_spinners(spacing)]
     for item in overrides:
         if "=" not in item:
             raise ValueError(f"override {item!r} must look like key=value")
         key, text = item.split("=", 1)
-        parts = key.strip().split(".")
+        key = KEY_ALIASES.get(key.strip(), key.strip())
+        parts = key.split(".")
         if not all(parts):
             raise ValueError(f"override key {key!r} is empty or malformed")
         try:

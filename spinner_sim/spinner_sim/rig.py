@@ -54,11 +54,11 @@ class SimRig:
         self.assumption = assumption or DriveAssumption()
         self.params = params
         self.t_s = 0.0
-        self._model_f_hz = float("nan")
+        self._model_frequency_hz = float("nan")
         self._model: SpinnerModel | None = None
         self.gamma_g = params.drive.gamma_g
-        self.f_hz = params.drive.f_hz
-        self._build(self.f_hz)
+        self.frequency_hz = params.drive.frequency_hz
+        self._build(self.frequency_hz)
         self.y = self._model.initial_state()
         self.kernel_builds = 1
         self._solver: OdeSolver | None = None
@@ -79,23 +79,23 @@ class SimRig:
         """Angular speeds (N,), rad/s."""
         return self.y[self.n :].copy()
 
-    def _build(self, f_hz: float) -> None:
-        drive = Drive(f_hz=f_hz, gamma_g=self.assumption.gamma_ref_g)
+    def _build(self, frequency_hz: float) -> None:
+        drive = Drive(frequency_hz=frequency_hz, gamma_g=self.assumption.gamma_ref_g)
         self._model = SpinnerModel(self.params.replace(drive=drive))
-        self._model_f_hz = f_hz
+        self._model_frequency_hz = frequency_hz
 
-    def set_drive(self, f_hz: float, gamma_g: float) -> None:
-        """Apply a new drive (Hz, g) from now on; rebuilds the kernel only if f moved."""
-        if not (math.isfinite(f_hz) and f_hz > 0):
-            raise ValueError(f"drive frequency must be > 0 Hz, got {f_hz!r}")
+    def set_drive(self, frequency_hz: float, gamma_g: float) -> None:
+        """Apply a new drive (Hz, g) from now on; rebuilds the kernel only if the frequency moved."""
+        if not (math.isfinite(frequency_hz) and frequency_hz > 0):
+            raise ValueError(f"drive frequency must be > 0 Hz, got {frequency_hz!r}")
         if not (math.isfinite(gamma_g) and gamma_g >= 0):
             raise ValueError(f"drive acceleration must be >= 0 g, got {gamma_g!r}")
-        if abs(f_hz - self._model_f_hz) > self.assumption.f_tolerance_hz:
-            self._build(f_hz)
+        if abs(frequency_hz - self._model_frequency_hz) > self.assumption.f_tolerance_hz:
+            self._build(frequency_hz)
             self.kernel_builds += 1
-        if (f_hz, gamma_g) != (self.f_hz, self.gamma_g):
+        if (frequency_hz, gamma_g) != (self.frequency_hz, self.gamma_g):
             self._solver = None  # the right-hand side changed: restart the integrator from the present state
-        self.f_hz, self.gamma_g = float(f_hz), float(gamma_g)
+        self.frequency_hz, self.gamma_g = float(frequency_hz), float(gamma_g)
 
     def free_speeds_rad_s(self) -> np.ndarray:
         """Free speeds under the present drive (N,), rad/s."""

@@ -33,7 +33,6 @@ from spinner_common.node_utils import (
     DIAG_OK,
     DIAG_WARN,
     ParameterGuard,
-    ParamSpec,
     declare_parameters,
     diagnostic_status,
     ns_to_stamp,
@@ -44,63 +43,9 @@ from std_msgs.msg import Header
 from spinner_interfaces.msg import ShakerState, SpinnerState, SpinnerStateArray
 from spinner_interfaces.srv import ResetSim
 
-from .params import Drive, SimParams, Spinner
+from .node_params import LIVE_PARAMS, PARAMS, rig_params
 from .render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose
 from .rig import DriveAssumption, SimRig
-
-PARAMS = [
-    ParamSpec("output_mode", "camera", "camera: render frames for the tracker; model: publish spinners/state"),
-    ParamSpec("designs", ["main", "main"], "design of each spinner (main, phase_lock, phase_drift)"),
-    ParamSpec("chiralities", [1, 1], "chirality of each spinner, +1 or -1"),
-    ParamSpec("positions_x_mm", [-14.0, 14.0], "lab x of each centre, mm (right)"),
-    ParamSpec("positions_y_mm", [0.0, 0.0], "lab y of each centre, mm (up)"),
-    ParamSpec("free_speeds_rad_s", [0.19, 0.19], "free speed of each spinner at gamma_ref_g, rad/s (CCW > 0)"),
-    ParamSpec("theta0_rad", [0.0, 0.8], "initial angle of each spinner, rad"),
-    ParamSpec("frequency_hz", 90.0, "own drive frequency (used until a shaker/state arrives), Hz", 1.0, 1000.0),
-    ParamSpec("gamma_g", 1.6, "own drive peak acceleration (until a shaker/state arrives), g", 0.0, 10.0),
-    ParamSpec("follow_shaker", True, "take frequency and acceleration from shaker/state"),
-    ParamSpec("gamma_ref_g", 1.6, "acceleration at which free_speeds_rad_s hold, g", 0.01, 10.0),
-    ParamSpec("free_speed_exponent", 2.0, "free speed ~ (gamma/gamma_ref)^exponent (assumption)", 0.0, 6.0),
-    ParamSpec("real_time_factor", 1.0, "simulated seconds per wall second", 0.01, 1000.0),
-    ParamSpec("publish_clock", False, "publish the simulated time on clock (for use_sim_time graphs)"),
-    ParamSpec("start_delay_s", 0.0, "wall seconds to wait before the simulated clock starts", 0.0, 600.0),
-    ParamSpec("wait_for_subscribers", [""], "topics that must each have a subscriber (e.g. the recorder's, the "
-              "tracker's) before the simulated clock starts, so that nothing of the run is missed"),
-    ParamSpec("wait_timeout_s", 60.0, "start anyway after this long waiting for subscribers, s", 0.0, 3600.0),
-    ParamSpec("clock_step_s", 0.05, "simulated time between clock messages and model steps, s", 0.001, 1.0),
-    ParamSpec("frame_rate_hz", 3.0, "camera frame rate (model mode: state rate), Hz", 0.01, 200.0),
-    ParamSpec("width_px", 1280, "rendered frame width, px", 16, 8192),
-    ParamSpec("height_px", 1024, "rendered frame height, px", 16, 8192),
-    ParamSpec("px_per_mm", 12.0, "camera scale, px/mm", 1.0, 100.0),
-    ParamSpec("noise_dn", 5.0, "sensor noise sigma, DN", 0.0, 100.0),
-    ParamSpec("blur_px", 1.0, "optical blur sigma, px", 0.0, 20.0),
-    ParamSpec("illumination_gradient", 0.25, "fractional brightness change across the frame", 0.0, 1.9),
-    ParamSpec("jitter_mm", 0.0, "per-frame centre jitter sigma, mm", 0.0, 1.0),
-    ParamSpec("publish_compressed", False, "also publish camera/image_raw/compressed (lossless PNG)"),
-    ParamSpec("publish_raw", True, "publish camera/image_raw"),
-    ParamSpec("seed", 1, "seed of the rendered noise and jitter", 0, 2**31 - 1),
-    ParamSpec("frame_id", "camera", "frame_id of images, camera_info and states"),
-]
-
-
-LIVE_PARAMS = ("real_time_factor", "follow_shaker", "frequency_hz", "gamma_g", "noise_dn")
-"""Parameters that take effect while running; the others are fixed at start-up."""
-
-
-def rig_params(v: dict[str, Any]) -> SimParams:
-    """SimParams from the node's parameter values (ValueError naming the bad one)."""
-    lists = ("designs", "chiralities", "positions_x_mm", "positions_y_mm", "free_speeds_rad_s", "theta0_rad")
-    n = len(v["designs"])
-    for name in lists:
-        if len(v[name]) != n:
-            raise ValueError(f"{name} has {len(v[name])} entries but designs has {n}")
-    spinners = tuple(
-        Spinner(position_mm=(v["positions_x_mm"][i], v["positions_y_mm"][i]), design=v["designs"][i],
-                chirality=int(v["chiralities"][i]), free_speed_rad_s=v["free_speeds_rad_s"][i],
-                theta0_rad=v["theta0_rad"][i])
-        for i in range(n)
-    )
-    return SimParams(spinners=spinners, drive=Drive(f_hz=v["frequency_hz"], gamma_g=v["gamma_g"]))
 
 
 class SimNode(Node):
@@ -109,8 +54,6 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("spinner_sim")
         self.v = declare_parameters(self, PARAMS)
-        if self.v["output_mode"] not in ("camera", "model"):
-            raise ValueError(f"output_mode must be 'camera' or 'model', got {self.v['output_mode']!r}")
         self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]))
         self.camera_mode = self.v["output_mode"] == "camera"
         if self.camera_mode:
@@ -168,7 +111,7 @@ class SimNode(Node):
         self.shaker_seen = True
         active = msg.state in (ShakerState.STATE_RAMPING, ShakerState.STATE_HOLDING, ShakerState.STATE_STOPPING)
         gamma = msg.gamma_meas_g if (active and msg.measurement_valid and math.isfinite(msg.gamma_meas_g)) else 0.0
-        f = msg.frequency_hz if (math.isfinite(msg.frequency_hz) and msg.frequency_hz > 0) else self.rig.f_hz
+        f = msg.frequency_hz if (math.isfinite(msg.frequency_hz) and msg.frequency_hz > 0) else self.rig.frequency_hz
         self.shaker_state = {0: "idle", 1: "ramping", 2: "holding", 3: "stopping", 4: "fault"}.get(msg.state, "?")
         try:
             self.rig.set_drive(f, max(0.0, gamma))
@@ -273,7 +216,8 @@ class SimNode(Node):
         level = DIAG_OK if lag < 1.0 else DIAG_WARN
         renders = self.renders_s[-50:]
         values = {
-            "sim_time_s": f"{self.rig.t_s:.3f}", "frames": self.frame_index, "drive_frequency_hz": self.rig.f_hz,
+            "sim_time_s": f"{self.rig.t_s:.3f}", "frames": self.frame_index,
+            "drive_frequency_hz": self.rig.frequency_hz,
             "drive_gamma_g": f"{self.rig.gamma_g:.4f}", "following_shaker": self.shaker_seen,
             "shaker_state": self.shaker_state, "kernel_builds": self.rig.kernel_builds,
             "behind_real_time_factor_s": f"{lag:.3f}",

@@ -26,7 +26,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 from spinner_common.validate import finite, non_negative, positive
 
 from .special import h_minus1_plus_y1
@@ -330,6 +329,8 @@ class PointSourceForce:
             mids = r_min + h * (np.arange(n_int) + 0.5)
             values = self.dimensionless(np.concatenate([nodes, mids]))
             f_nodes, f_mids = values[: nodes.size], values[nodes.size :]
+            from scipy.interpolate import CubicSpline  # here: slow to import; the run's checks load the model
+
             c = CubicSpline(nodes, f_nodes).c * np.array([h**3, h**2, h, 1.0])[:, None]
             in_range = c[:, pad_lo : pad_lo + n_int]
             err = float(

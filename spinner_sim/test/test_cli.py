@@ -53,8 +53,8 @@ def test_simulate_three_spinners_from_a_config_file_with_overrides(tmp_path):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--f-hz", "-90"], "drive.f_hz"),
-        (["--f-hz", "nan"], "drive.f_hz"),
+        (["--f-hz", "-90"], "drive.frequency_hz"),
+        (["--frequency-hz", "nan"], "drive.frequency_hz"),
         (["--theta0", "0,1,2"], "--theta0"),
         (["--theta0", "a,b"], "--theta0"),
         (["--d-mm", "5"], "overlap"),

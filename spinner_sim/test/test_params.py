@@ -9,7 +9,7 @@ from spinner_sim import params as P
 
 def test_defaults_are_the_reference_run():
     p = P.SimParams()
-    assert (p.drive.f_hz, p.drive.gamma_g) == (90.0, 1.6)
+    assert (p.drive.frequency_hz, p.drive.gamma_g) == (90.0, 1.6)
     assert p.n == 2
     (x0, _), (x1, _) = p.spinners[0].position_mm, p.spinners[1].position_mm
     assert x1 - x0 == pytest.approx(28.0)
@@ -24,9 +24,10 @@ def test_dict_roundtrip_and_dotted_overrides(tmp_path):
     p = P.SimParams()
     assert P.from_dict(p.to_dict()) == p
     cfg = tmp_path / "run.yaml"
-    cfg.write_text("drive: {f_hz: 70}\nspacing_mm: 20\nintegrator: {method: DOP853}\n")
+    cfg.write_text("drive: {frequency_hz: 70}\nd_mm: 20\nintegrator: {method: DOP853}\n")
     q = P.load_yaml(cfg, ["drive.gamma_g=1.1", "integrator.rtol=1e-8"])
-    assert (q.drive.f_hz, q.drive.gamma_g, q.integrator.rtol, q.integrator.method) == (70.0, 1.1, 1e-8, "DOP853")
+    assert (q.drive.frequency_hz, q.drive.gamma_g, q.integrator.rtol, q.integrator.method) == (70.0, 1.1, 1e-8,
+                                                                                               "DOP853")
     assert q.spinners[1].position_mm[0] - q.spinners[0].position_mm[0] == pytest.approx(20.0)
     r = P.from_dict(P.apply_overrides({}, ["spinners.1.theta0_rad=0.9", "spinners.2.position_mm=[0, 30]"]))
     assert r.n == 3 and r.spinners[1].theta0_rad == 0.9 and r.spinners[2].position_mm == (0.0, 30.0)
@@ -35,8 +36,8 @@ def test_dict_roundtrip_and_dotted_overrides(tmp_path):
 @pytest.mark.parametrize(
     ("overrides", "field"),
     [
-        (["drive.f_hz=-90"], "drive.f_hz"),
-        (["drive.f_hz=.nan"], "drive.f_hz"),
+        (["drive.frequency_hz=-90"], "drive.frequency_hz"),
+        (["drive.frequency_hz=.nan"], "drive.frequency_hz"),
         (["drive.gamma_g=-1"], "drive.gamma_g"),
         (["spinners.1.position_mm=[-14, 0]"], "coincide"),
         (["spinners.1.position_mm=[-10, 0]"], "overlap"),

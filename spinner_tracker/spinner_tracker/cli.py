@@ -22,7 +22,7 @@ import numpy as np
 from spinner_common.verbs import CliError, Verb
 
 from spinner_tracker.config import TrackerConfig
-from spinner_tracker.sources import FrameSource, SourceUnavailable, open_source
+from spinner_tracker.sources import FrameSource, SourceUnavailable, source_class
 from spinner_tracker.sources.files import VIDEO_SUFFIXES
 from spinner_tracker.tracker import SpinnerMeasurement, Tracker
 
@@ -134,10 +134,11 @@ class TrackVerb(Verb):
             raise CliError(f"--config {args.config}: {exc}") from exc
         if args.fps is not None and not (math.isfinite(args.fps) and args.fps > 0):
             raise CliError(f"--fps must be a positive number, got {args.fps!r}")
-        if args.source.startswith(("genicam:", "aravis")):
-            raise CliError("track reads an image folder or a video file; live cameras are the node's job")
         try:
-            source = open_source(args.source, args.fps)
+            cls, target = source_class(args.source)
+            if cls.live:
+                raise CliError("track reads an image folder or a video file; live cameras are the node's job")
+            source = cls.from_spec(target, args.fps)
         except (ValueError, SourceUnavailable) as exc:
             raise CliError(str(exc)) from exc
         if args.fps is None and not str(args.source).lower().endswith(VIDEO_SUFFIXES):

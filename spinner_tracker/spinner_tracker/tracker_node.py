@@ -13,7 +13,6 @@ All measuring is :class:`spinner_tracker.tracker.Tracker`; this module translate
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time
@@ -29,9 +28,9 @@ from spinner_common.node_utils import (
     DIAG_ERROR,
     DIAG_OK,
     DIAG_WARN,
-    ParamSpec,
     declare_parameters,
     diagnostic_status,
+    given_parameters,
     ns_to_stamp,
     run_node,
     stamp_to_ns,
@@ -40,8 +39,7 @@ from std_msgs.msg import Header
 
 from spinner_interfaces.msg import SpinnerState, SpinnerStateArray
 
-from .calibration import Calibration
-from .config import TrackerConfig
+from .node_params import PARAMS, node_param_specs, tracker_config
 from .quality import Status
 from .tracker import SpinnerMeasurement, Tracker
 
@@ -52,47 +50,6 @@ STATUS_CODES = {
     Status.LOST: SpinnerState.STATUS_LOST,
     Status.REACQUIRED: SpinnerState.STATUS_REACQUIRED,
 }
-
-PARAMS = [
-    ParamSpec("source", "", "frame source instead of the image topic: an image folder, a video file, "
-              "genicam:PRODUCER.cti[#DEVICE], genicam:sim or aravis[:DEVICE] ('' = subscribe camera/image_raw)"),
-    ParamSpec("image_transport", "raw", "topic input: raw (camera/image_raw) or png (camera/image_raw/compressed)"),
-    ParamSpec("frame_rate_hz", 3.0, "frame rate assumed for file sources without timestamps, Hz", 0.01, 1000.0),
-    ParamSpec("config_file", "", "tracker YAML (see spinner_tracker.config); parameters below override it"),
-    ParamSpec("px_per_mm", 12.0, "camera scale, px/mm", 0.1, 1000.0),
-    ParamSpec("centre_u_px", -1.0, "image column seeing the lab origin (< 0: the image centre)", -1.0, 1e5),
-    ParamSpec("centre_v_px", -1.0, "image row seeing the lab origin (< 0: the image centre)", -1.0, 1e5),
-    ParamSpec("rotation_rad", 0.0, "on-screen rotation of the lab axes, rad (CCW)", -7.0, 7.0),
-    ParamSpec("mirror", False, "the camera image is mirrored left-right"),
-    ParamSpec("anchors_x_mm", [0.0], "lab x of each spinner anchor (magnet), mm; ids follow this order"),
-    ParamSpec("anchors_y_mm", [0.0], "lab y of each spinner anchor, mm"),
-    ParamSpec("auto_anchors", False, "ignore anchors_*: number the blobs of the first frame left to right"),
-    ParamSpec("initial_theta_rad", [0.0], "theta reported at the first frame per id, rad (reference angles)"),
-    ParamSpec("method", "profile", "angle refinement: profile, ecc or moment"),
-    ParamSpec("frame_id", "camera", "frame_id of published frames (source input)"),
-    ParamSpec("queue_depth", 5, "image subscription depth: small on a live rig (newest frames), large for "
-              "simulation and replay (every frame measured)", 1, 10000),
-]
-
-
-def tracker_config(v: dict[str, Any], width_px: int, height_px: int) -> TrackerConfig:
-    """The TrackerConfig from the YAML file (if any) overridden by the node's parameters."""
-    base = TrackerConfig.from_yaml(v["config_file"]) if v["config_file"] else TrackerConfig()
-    cu = v["centre_u_px"] if v["centre_u_px"] >= 0 else (width_px - 1) / 2.0
-    cv = v["centre_v_px"] if v["centre_v_px"] >= 0 else (height_px - 1) / 2.0
-    cal = Calibration(px_per_mm=v["px_per_mm"], centre_px=(cu, cv), rotation_rad=v["rotation_rad"],
-                      mirror=v["mirror"])
-    changes: dict[str, Any] = {"calibration": cal, "method": v["method"]}
-    if not v["auto_anchors"]:
-        xs, ys = v["anchors_x_mm"], v["anchors_y_mm"]
-        if len(xs) != len(ys):
-            raise ValueError(f"anchors_x_mm has {len(xs)} entries but anchors_y_mm has {len(ys)}")
-        changes["anchors_mm"] = tuple(zip(xs, ys, strict=True))
-        changes["anchors_px"] = None
-    if any(t != 0.0 for t in v["initial_theta_rad"]):
-        changes["initial_theta_rad"] = tuple(v["initial_theta_rad"])
-    return dataclasses.replace(base, **changes)
-
 
 def to_message(header: Header, frame_index: int, meas: list[SpinnerMeasurement],
                chirality: dict[int, int | None]) -> SpinnerStateArray:
@@ -112,10 +69,11 @@ class TrackerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("spinner_tracker")
-        self.v = declare_parameters(self, PARAMS)
-        if self.v["image_transport"] not in ("raw", "png"):
-            raise ValueError(f"image_transport must be raw or png, got {self.v['image_transport']!r}")
-        tracker_config(self.v, 1280, 1024)  # validate the configuration before anything starts
+        self.v = declare_parameters(self, PARAMS, complete=False)
+        own = node_param_specs(self.v["source"])[len(PARAMS):]
+        self.v.update(declare_parameters(self, own))
+        self.given = given_parameters(self)
+        tracker_config(self.v, self.given, 1280, 1024)  # validate the configuration before anything starts
         self.tracker: Tracker | None = None
         self.pub_state = self.create_publisher(SpinnerStateArray, "spinners/state", DATA_QOS_DEPTH)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
@@ -129,7 +87,8 @@ class TrackerNode(Node):
         if self.v["source"]:
             from .sources import open_source
 
-            self.source = open_source(self.v["source"], self.v["frame_rate_hz"])
+            own_values = {spec.name: self.v[spec.name] for spec in own}
+            self.source = open_source(self.v["source"], self.v["frame_rate_hz"], **own_values)
             self.source.open()
             self.pub_image = self.create_publisher(Image, "camera/image_raw", DATA_QOS_DEPTH)
             self.pub_info = self.create_publisher(CameraInfo, "camera/camera_info", DATA_QOS_DEPTH)
@@ -200,7 +159,7 @@ class TrackerNode(Node):
         if self.tracker is None:
             if frame is None:
                 return
-            self.tracker = Tracker(tracker_config(self.v, frame.shape[1], frame.shape[0]))
+            self.tracker = Tracker(tracker_config(self.v, self.given, frame.shape[1], frame.shape[0]))
         t_s = stamp_to_ns(header.stamp) / 1e9
         if self.tracker.last_t_s is not None and t_s <= self.tracker.last_t_s:
             self.last_error = f"frame stamp {t_s:.6f} s is not after the previous one; frame skipped"

@@ -12,8 +12,14 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
+from spinner_common.params import ParamSpec
+
+if TYPE_CHECKING:
+    from shaker_bridge.estimator import SensorCalibration
 
 
 class BackendError(RuntimeError):
@@ -47,6 +53,12 @@ class AcquiredBlock:
 class ShakerBackend(ABC):
     """Common constructor arguments and checks of every backend.
 
+    A backend is found by name in the entry-point group ``spinner_lab.shaker_backends``
+    (:mod:`shaker_bridge.backends`). Besides the common arguments below, it declares its own
+    constructor keywords as :attr:`PARAMS` (ParamSpecs, names = keywords): the node declares
+    them as its parameters, the CLI takes them as ``--backend-param NAME=VALUE`` and a run
+    description as keys of its ``shaker`` section.
+
     Parameters
     ----------
     sample_rate_hz : float, default 10000
@@ -62,6 +74,13 @@ class ShakerBackend(ABC):
     """
 
     n_channels = 2
+    PARAMS: ClassVar[tuple[ParamSpec, ...]] = ()
+    """This backend's own constructor keywords, declared with their defaults and ranges."""
+    paced_by_node_clock: ClassVar[bool] = False
+    """True for a simulated plant: the node steps it on its (possibly simulated) clock; False for
+    hardware, which a thread steps as fast as the DAQ's sample clock delivers blocks."""
+    default_drive_map: ClassVar[Path | None] = None
+    """The drive map used when none is given (None: a commissioning sweep's map is required)."""
 
     def __init__(
         self,
@@ -113,6 +132,14 @@ class ShakerBackend(ABC):
         if not peak <= self.drive_limit_v * (1 + 1e-12):
             raise ValueError(f"drive block peak {peak!r} V exceeds drive_limit_v={self.drive_limit_v!r}")
         return d
+
+    def commissioned_calibration(self) -> SensorCalibration | None:
+        """The accelerometer calibration to use when none is given (None: it must be given)."""
+        return None
+
+    def inject(self, name: str, at_s: float, **params: float) -> None:
+        """Schedule a fault or disturbance hook; a backend without hooks refuses (ValueError)."""
+        raise ValueError(f"{type(self).__name__} takes no injections (only a simulated plant does)")
 
     @abstractmethod
     def start(self) -> None:

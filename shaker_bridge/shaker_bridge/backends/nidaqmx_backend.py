@@ -26,6 +26,7 @@ from __future__ import annotations
 import types
 
 import numpy as np
+from spinner_common.params import ParamSpec
 
 from shaker_bridge.backends.base import (
     AcquiredBlock,
@@ -77,6 +78,8 @@ class NidaqmxBackend(ShakerBackend):
     DaqUnavailableError
         When the nidaqmx package or NI's driver is absent (wraps nidaqmx's DaqNotFoundError).
     """
+
+    PARAMS = (ParamSpec("device", "Dev1", "NI-DAQmx device name"),)
 
     def __init__(
         self,

@@ -22,9 +22,10 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import signal
+from spinner_common.params import ParamSpec
 
 from shaker_bridge.backends.base import AcquiredBlock, BackendError, BackendStallError, ShakerBackend
+from shaker_bridge.drive_map import DEFAULT_SIM_MAP
 from shaker_bridge.safety import FaradayTable
 
 SIM_HOOKS: dict[str, str] = {
@@ -112,6 +113,10 @@ class SimBackend(ShakerBackend):
         Plant parameters.
     """
 
+    PARAMS = (ParamSpec("seed", 0, "seed of the simulated plant", 0, 2**31 - 1),)
+    paced_by_node_clock = True
+    default_drive_map = DEFAULT_SIM_MAP
+
     def __init__(
         self,
         sample_rate_hz: float = 10_000.0,
@@ -123,6 +128,8 @@ class SimBackend(ShakerBackend):
         seed: int = 0,
         plant: SimPlant | None = None,
     ) -> None:
+        from scipy import signal  # here, not at the top: reading PARAMS (the run's checks) stays quick
+
         super().__init__(sample_rate_hz, block_s, drive_limit_v, ai_range_v, latency_blocks)
         self.plant = plant or SimPlant()
         p = self.plant
@@ -141,6 +148,7 @@ class SimBackend(ShakerBackend):
             warnings.simplefilter("ignore", signal.BadCoefficients)
             zd, pd, kd, _ = signal.cont2discrete(([0.0, 0.0], poles, p.gain_g_per_v * w2**2), dt, method="zoh")
         self._sos = signal.zpk2sos(np.asarray(zd).ravel(), pd, kd)
+        self._sosfilt = signal.sosfilt
         self._events: list[_Event] = []
         self._running = False
         self._halted = False
@@ -159,6 +167,10 @@ class SimBackend(ShakerBackend):
         from shaker_bridge.estimator import SensorCalibration
 
         return SensorCalibration(self.true_sensitivity_v_per_g, self.plant.sensor_sign)
+
+    def commissioned_calibration(self):
+        """The simulated rig is commissioned exactly: its true calibration."""
+        return self.true_calibration()
 
     def inject(self, name: str, at_s: float, **params: float) -> None:
         """Schedule hook ``name`` (see :data:`SIM_HOOKS`) at sample-clock time ``at_s``."""
@@ -277,7 +289,7 @@ class SimBackend(ShakerBackend):
         p = self.plant
         x = np.clip(played, -p.amp_clip_v, p.amp_clip_v) * self._gain_factor(t)
         x = x + p.h2_per_v * x * x + p.h3_per_v2 * x**3
-        a, self._zi = signal.sosfilt(self._sos, x, zi=self._zi)
+        a, self._zi = self._sosfilt(self._sos, x, zi=self._zi)
         sub = self._faraday_term(t, played, a)
         n = len(t)
         lag = p.rocking_delay_s * self.sample_rate_hz  # fraction of a sample, linear interpolation

@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from spinner_common.params import ParamSpec
 
 from spinner_tracker.sources.base import Frame, SourceUnavailable, ThreadedSource
 
@@ -18,6 +19,15 @@ class AravisSource(ThreadedSource):
     """Streams mono8 frames from the Aravis camera ``device`` (None: the first one)."""
 
     name = "aravis"
+    PARAMS = (
+        ParamSpec("buffers", 8, "stream buffers queued to the camera", 1, 1000),
+        ParamSpec("pop_timeout_s", 1.0, "longest wait for one buffer, s", 0.01, 60.0),
+    )
+
+    @classmethod
+    def from_spec(cls, target: str, fps: float | None = None, **params) -> AravisSource:
+        """``DEVICE`` (an Aravis camera id), or empty for the first camera."""
+        return cls(target or None, **params)
 
     def __init__(self, device: str | None = None, buffers: int = 8, pop_timeout_s: float = 1.0):
         super().__init__()

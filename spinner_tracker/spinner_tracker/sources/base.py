@@ -20,8 +20,10 @@ import time
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
+from spinner_common.params import ParamSpec
 
 
 class SourceUnavailable(RuntimeError):
@@ -53,11 +55,27 @@ class SourceStats:
 
 
 class FrameSource(ABC):
-    """Base class: open/close (also as a context manager), read, iterate, stats."""
+    """Base class: open/close (also as a context manager), read, iterate, stats.
+
+    A source is found by name in the entry-point group ``spinner_lab.frame_sources``
+    (:mod:`spinner_tracker.sources`) and built from the text after ``NAME:`` in a source
+    spec by :meth:`from_spec`; its own settings are :attr:`PARAMS` (ParamSpecs, names =
+    keywords of ``from_spec``), which the tracker node declares as its parameters.
+    """
 
     name = "source"
+    PARAMS: ClassVar[tuple[ParamSpec, ...]] = ()
+    """This source's own settings, declared with their defaults and ranges."""
+    live: ClassVar[bool] = False
+    """True for a camera (frames arrive in real time; the node's job), False for files."""
     _ids_noted_on_arrival = False
     """True for live sources, which check frame ids as frames arrive (before the queue drops any)."""
+
+    @classmethod
+    def from_spec(cls, target: str, fps: float | None = None, **params: Any) -> FrameSource:
+        """The source for ``target`` (the spec after ``NAME:``), ``fps`` for sources without time stamps
+        and the source's own ``params``. Default: ``cls(target, fps, **params)``."""
+        return cls(target, fps, **params)
 
     def __init__(self) -> None:
         self.stats = SourceStats()
@@ -150,6 +168,7 @@ class LatestFrameQueue:
 class ThreadedSource(FrameSource):
     """A live source whose driver thread calls :meth:`_grab` in a loop into a LatestFrameQueue."""
 
+    live = True
     _ids_noted_on_arrival = True
 
     def __init__(self) -> None:

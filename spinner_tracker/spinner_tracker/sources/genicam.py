@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from spinner_common.params import ParamSpec
 
 from spinner_tracker.sources.base import Frame, SourceUnavailable, ThreadedSource
 
@@ -47,6 +48,23 @@ class GenICamSource(ThreadedSource):
     """Streams mono8 frames from device ``device`` (index, serial number or id) of a GenTL producer."""
 
     name = "genicam"
+    PARAMS = (
+        ParamSpec("pixel_format", "Mono8", "GenICam PixelFormat the camera is set to"),
+        ParamSpec("fetch_timeout_s", 1.0, "longest wait for one buffer, s", 0.01, 60.0),
+    )
+
+    @classmethod
+    def from_spec(cls, target: str, fps: float | None = None, **params) -> GenICamSource:
+        """``PRODUCER.cti[#DEVICE]`` (DEVICE: index, serial number or id); ``sim`` for the genicam
+        package's simulated producer; empty for the producers on GENICAM_GENTL64_PATH."""
+        producer, _, device = target.partition("#")
+        if producer == "sim":
+            found = find_simulated_producer()
+            if found is None:
+                raise SourceUnavailable("genicam:sim: the genicam package with its simulated producer is not installed")
+            producer = str(found)
+        dev: int | str = int(device) if device.isdigit() else (device or 0)
+        return cls(producer or None, dev, **params)
 
     def __init__(self, producer: str | Path | None = None, device: int | str = 0,
                  pixel_format: str = "Mono8", fetch_timeout_s: float = 1.0):

@@ -25,15 +25,15 @@ def _broken_verb(name: str, exc: BaseException) -> type[Verb]:
     return BrokenVerb
 
 
-def discover_verbs() -> dict[str, type[Verb]]:
-    """Load every verb registered in the entry-point group, by name.
+def discover_verbs(only: str | None = None) -> dict[str, type[Verb]]:
+    """Load every verb registered in the entry-point group (or just the one named ``only``), by name.
 
     A verb whose package fails to import does not take the others down: it is
     listed as unavailable and explains itself when called.
     """
     verbs: dict[str, type[Verb]] = {}
     for ep in entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name in verbs:
+        if ep.name in verbs or (only is not None and ep.name != only):
             continue
         try:
             verbs[ep.name] = ep.load()
@@ -57,8 +57,14 @@ def build_parser(verbs: dict[str, type[Verb]]) -> tuple[argparse.ArgumentParser,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``spinner-lab`` console script."""
-    parser, verbs = build_parser(discover_verbs())
+    """Entry point of the ``spinner-lab`` console script.
+
+    ``spinner-lab VERB ...`` imports only that verb's package (a quick answer, e.g. a refused
+    run description within a second); anything else (help, an unknown verb) loads them all.
+    """
+    argv = sys.argv[1:] if argv is None else list(argv)
+    chosen = discover_verbs(only=argv[0]) if argv and not argv[0].startswith("-") else {}
+    parser, verbs = build_parser(chosen or discover_verbs())
     args = parser.parse_args(argv)
     if not args.verb:
         parser.print_help()

@@ -1,23 +1,49 @@
-"""The run description: one YAML file saying what a run is (validated, typed).
+"""The run description: one YAML file saying what a run is, validated before anything starts.
 
-See ``data/default_run.yaml`` for the shipped default (the paper's reference case)
-and every key. Units are in the key names; positions are lab-frame mm (x right,
-y up, seen from above). Invalid values raise ValueError naming the key.
+See ``data/default_run.yaml`` for the shipped default (the paper's reference case) and
+every key. Units are in the key names; positions are lab-frame mm (x right, y up, seen
+from above). The run owns the top-level keys ``name``, ``mode``, ``duration_s``,
+``settle_s`` and ``record``; every other section belongs to the node package that reads
+it, which turns it into its node's parameters and checks them against the ParamSpecs the
+node declares (``<package>.run_section``):
+
+- ``drive``, ``shaker``: :func:`shaker_bridge.run_section.shaker_parameters`
+- ``spinners``, ``sim``, ``camera``, ``real_time_factor``: :func:`spinner_sim.run_section.sim_parameters`
+- ``tracker``: :func:`spinner_tracker.run_section.tracker_parameters`
+
+An invalid description raises :class:`~spinner_common.params.ConfigError` holding every
+problem found, one line each (key, value and range). A session's ``run.yaml`` (written by
+``spinner-lab run``) holds the description under ``run``; read it with :func:`spinners_of`.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass, field
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
 import yaml
+from spinner_common.params import ConfigError, ParamSpec, checked_value
+
+from shaker_bridge import run_section as shaker_section
+from spinner_sim import run_section as sim_section
+from spinner_tracker import run_section as tracker_section
 
 MODES = ("sim", "hardware")
-SIM_OUTPUTS = ("camera", "model")
-DESIGNS = ("main", "phase_lock", "phase_drift")
+
+RUN_PARAMS = (
+    ParamSpec("name", "run", "name of the run (in the session directory's name)"),
+    ParamSpec("mode", "sim", "sim: the simulated rig; hardware: the real one", choices=MODES),
+    ParamSpec("duration_s", 198.4, "length of the hold: simulated s in sim mode, wall s on hardware", 0.001, 1e6),
+    ParamSpec("settle_s", 0.0, "extra seconds before duration_s starts counting (the shaker's ramp)", 0.0, 1e5),
+)
+"""The run's own top-level keys (besides ``record``)."""
+
+NODE_SECTIONS = (*shaker_section.SECTIONS, *sim_section.SECTIONS, *tracker_section.SECTIONS)
+TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", *NODE_SECTIONS)
 
 
 def default_run_path() -> Path:
@@ -25,56 +51,9 @@ def default_run_path() -> Path:
     return Path(str(files("spinner_lab") / "data" / "default_run.yaml"))
 
 
-def _num(key: str, value: Any, lo: float | None = None, hi: float | None = None, strict_lo: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{key} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{key} must be finite, got {value!r}")
-    if lo is not None and (v < lo or (strict_lo and v == lo)):
-        raise ValueError(f"{key} must be {'>' if strict_lo else '>='} {lo}, got {v}")
-    if hi is not None and v > hi:
-        raise ValueError(f"{key} must be <= {hi}, got {v}")
-    return v
-
-
-@dataclass(frozen=True)
-class SpinnerSpec:
-    """One spinner: design, chirality (+1/-1), centre (mm), free speed (rad/s), initial angle (rad)."""
-
-    design: str = "main"
-    chirality: int = 1
-    position_mm: tuple[float, float] = (0.0, 0.0)
-    free_speed_rad_s: float = 0.19
-    theta0_rad: float = 0.0
-
-
-@dataclass(frozen=True)
-class DriveSpec:
-    """Shaker drive: frequency (Hz), peak acceleration set point (g), ramp rate (g/s)."""
-
-    frequency_hz: float = 90.0
-    gamma_g: float = 1.6
-    ramp_g_s: float = 0.2
-
-
-@dataclass(frozen=True)
-class CameraSpec:
-    """Rendered (sim) or real camera: size (px), scale (px/mm), rate (Hz), noise (DN), blur (px sigma)."""
-
-    width_px: int = 1280
-    height_px: int = 1024
-    px_per_mm: float = 12.0
-    frame_rate_hz: float = 3.0
-    noise_dn: float = 5.0
-    blur_px: float = 1.0
-    compressed: str = "png"
-
-
 @dataclass(frozen=True)
 class RecordSpec:
-    """What to record: 'all' topics or a list, minus ``exclude``."""
+    """What to record: 'all' topics or a list, minus the topics matching ``exclude`` (regular expressions)."""
 
     topics: str | tuple[str, ...] = "all"
     exclude: tuple[str, ...] = ()
@@ -82,129 +61,91 @@ class RecordSpec:
 
 @dataclass(frozen=True)
 class RunConfig:
-    """A whole run. ``duration_s`` is simulated time in sim mode."""
+    """A whole, validated run: its own settings, the description and every node's parameters.
+
+    ``description`` is the run description as given, with every spinner's keys filled in;
+    ``shaker_params``, ``sim_params`` and ``tracker_params`` are the node packages' reading
+    of it (the nodes a run starts depend on ``mode`` and the simulator's ``output_mode``).
+    """
 
     name: str = "run"
     mode: str = "sim"
     duration_s: float = 198.4
     settle_s: float = 0.0
-    real_time_factor: float = 8.0
-    drive: DriveSpec = field(default_factory=DriveSpec)
-    spinners: tuple[SpinnerSpec, ...] = (SpinnerSpec(),)
-    sim_output: str = "camera"
-    follow_shaker: bool = True
-    seed: int = 1
-    camera: CameraSpec = field(default_factory=CameraSpec)
     record: RecordSpec = field(default_factory=RecordSpec)
+    description: dict[str, Any] = field(default_factory=dict)
+    shaker_params: dict[str, Any] = field(default_factory=dict)
+    sim_params: dict[str, Any] = field(default_factory=dict)
+    tracker_params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def measures_frames(self) -> bool:
+        """Whether the tracker runs: on hardware, and in simulation with rendered camera frames."""
+        return self.mode != "sim" or self.sim_params["output_mode"] == "camera"
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain nested dict (YAML-ready) in the file's layout."""
-        d = asdict(self)
-        d["sim"] = {"output": d.pop("sim_output"), "follow_shaker": d.pop("follow_shaker"), "seed": d.pop("seed")}
-        d["spinners"] = [{**s, "position_mm": list(s["position_mm"])} for s in d["spinners"]]
-        rec = d["record"]
-        rec["topics"] = rec["topics"] if isinstance(rec["topics"], str) else list(rec["topics"])
-        rec["exclude"] = list(rec["exclude"])
-        return d
+        """The description as a plain nested dict (YAML-ready), the run's own keys filled in."""
+        rec = self.record
+        return {"name": self.name, "mode": self.mode, "duration_s": self.duration_s, "settle_s": self.settle_s,
+                **self.description,
+                "record": {"topics": rec.topics if isinstance(rec.topics, str) else list(rec.topics),
+                           "exclude": list(rec.exclude)}}
 
 
-def _spinner(i: int, raw: Any) -> SpinnerSpec:
-    key = f"spinners[{i}]"
-    if not isinstance(raw, dict):
-        raise ValueError(f"{key} must be a mapping, got {raw!r}")
-    unknown = set(raw) - {"design", "chirality", "position_mm", "free_speed_rad_s", "theta0_rad"}
-    if unknown:
-        raise ValueError(f"{key}: unknown keys {sorted(unknown)}")
-    design = raw.get("design", "main")
-    if design not in DESIGNS:
-        raise ValueError(f"{key}.design must be one of {DESIGNS}, got {design!r}")
-    chirality = raw.get("chirality", 1)
-    if chirality not in (1, -1):
-        raise ValueError(f"{key}.chirality must be +1 or -1, got {chirality!r}")
-    pos = raw.get("position_mm", (0.0, 0.0))
-    if not isinstance(pos, (list, tuple)) or len(pos) != 2:
-        raise ValueError(f"{key}.position_mm must be [x, y] in mm, got {pos!r}")
-    return SpinnerSpec(
-        design=design,
-        chirality=int(chirality),
-        position_mm=(_num(f"{key}.position_mm[0]", pos[0]), _num(f"{key}.position_mm[1]", pos[1])),
-        free_speed_rad_s=_num(f"{key}.free_speed_rad_s", raw.get("free_speed_rad_s", 0.19), -10.0, 10.0),
-        theta0_rad=_num(f"{key}.theta0_rad", raw.get("theta0_rad", 0.0)),
-    )
-
-
-def _section(raw: dict, name: str, allowed: set[str]) -> dict:
-    sec = raw.get(name) or {}
-    if not isinstance(sec, dict):
-        raise ValueError(f"{name} must be a mapping, got {sec!r}")
-    unknown = set(sec) - allowed
-    if unknown:
-        raise ValueError(f"{name}: unknown keys {sorted(unknown)}")
-    return sec
-
-
-def from_dict(raw: dict[str, Any]) -> RunConfig:
-    """Validate a parsed run description."""
-    if not isinstance(raw, dict):
-        raise ValueError(f"a run description must be a mapping, got {type(raw).__name__}")
-    top = {"name", "mode", "duration_s", "settle_s", "real_time_factor", "drive", "spinners", "sim", "camera", "record"}
-    unknown = set(raw) - top
-    if unknown:
-        raise ValueError(f"unknown keys {sorted(unknown)} (allowed: {sorted(top)})")
-    mode = raw.get("mode", "sim")
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    d = _section(raw, "drive", {"frequency_hz", "gamma_g", "ramp_g_s"})
-    drive = DriveSpec(
-        frequency_hz=_num("drive.frequency_hz", d.get("frequency_hz", 90.0), 0.0, 1000.0, strict_lo=True),
-        gamma_g=_num("drive.gamma_g", d.get("gamma_g", 1.6), 0.0, 10.0),
-        ramp_g_s=_num("drive.ramp_g_s", d.get("ramp_g_s", 0.2), 0.0, 10.0, strict_lo=True),
-    )
-    spinners_raw = raw.get("spinners") or [{}]
-    if not isinstance(spinners_raw, list):
-        raise ValueError("spinners must be a list")
-    spinners = tuple(_spinner(i, s) for i, s in enumerate(spinners_raw))
-    for i in range(len(spinners)):
-        for j in range(i):
-            (xi, yi), (xj, yj) = spinners[i].position_mm, spinners[j].position_mm
-            if math.hypot(xi - xj, yi - yj) < 12.0:
-                raise ValueError(f"spinners[{j}] and spinners[{i}] are closer than 12 mm: their arms would touch")
-    s = _section(raw, "sim", {"output", "follow_shaker", "seed"})
-    output = s.get("output", "camera")
-    if output not in SIM_OUTPUTS:
-        raise ValueError(f"sim.output must be one of {SIM_OUTPUTS}, got {output!r}")
-    c = _section(raw, "camera", {"width_px", "height_px", "px_per_mm", "frame_rate_hz", "noise_dn", "blur_px",
-                                 "compressed"})
-    compressed = c.get("compressed", "png") or ""
-    if compressed not in ("", "png"):
-        raise ValueError(f"camera.compressed must be 'png' or empty, got {compressed!r}")
-    camera = CameraSpec(
-        width_px=int(_num("camera.width_px", c.get("width_px", 1280), 16, 8192)),
-        height_px=int(_num("camera.height_px", c.get("height_px", 1024), 16, 8192)),
-        px_per_mm=_num("camera.px_per_mm", c.get("px_per_mm", 12.0), 1.0, 100.0),
-        frame_rate_hz=_num("camera.frame_rate_hz", c.get("frame_rate_hz", 3.0), 0.0, 200.0, strict_lo=True),
-        noise_dn=_num("camera.noise_dn", c.get("noise_dn", 5.0), 0.0, 100.0),
-        blur_px=_num("camera.blur_px", c.get("blur_px", 1.0), 0.0, 20.0),
-        compressed=compressed,
-    )
-    r = _section(raw, "record", {"topics", "exclude"})
-    topics = r.get("topics", "all")
+def _record(raw: Any, problems: list[str]) -> RecordSpec:
+    if raw is None:
+        return RecordSpec()
+    if not isinstance(raw, Mapping):
+        problems.append(f"record must be a mapping, got {raw!r}")
+        return RecordSpec()
+    for key in set(raw) - {"topics", "exclude"}:
+        problems.append(f"record.{key}: unknown key (known: exclude, topics)")
+    topics = raw.get("topics", "all")
     if topics != "all" and not (isinstance(topics, list) and all(isinstance(t, str) for t in topics)):
-        raise ValueError(f"record.topics must be 'all' or a list of topic names, got {topics!r}")
-    return RunConfig(
-        name=str(raw.get("name", "run")),
-        mode=mode,
-        duration_s=_num("duration_s", raw.get("duration_s", 198.4), 0.0, 1e6, strict_lo=True),
-        settle_s=_num("settle_s", raw.get("settle_s", 0.0), 0.0, 1e5),
-        real_time_factor=_num("real_time_factor", raw.get("real_time_factor", 8.0), 0.0, 1000.0, strict_lo=True),
-        drive=drive,
-        spinners=spinners,
-        sim_output=output,
-        follow_shaker=bool(s.get("follow_shaker", True)),
-        seed=int(_num("sim.seed", s.get("seed", 1), 0)),
-        camera=camera,
-        record=RecordSpec(topics=topics if topics == "all" else tuple(topics), exclude=tuple(r.get("exclude") or ())),
-    )
+        problems.append(f"record.topics must be 'all' or a list of topic names, got {topics!r}")
+        topics = "all"
+    exclude = raw.get("exclude") or []
+    if not (isinstance(exclude, list) and all(isinstance(t, str) for t in exclude)):
+        problems.append(f"record.exclude must be a list of regular expressions, got {exclude!r}")
+        exclude = []
+    for pattern in exclude:
+        try:
+            re.compile(pattern)
+        except re.error as exc:
+            problems.append(f"record.exclude: {pattern!r} is not a regular expression ({exc})")
+    return RecordSpec(topics=topics if topics == "all" else tuple(topics), exclude=tuple(exclude))
+
+
+def from_dict(raw: Any) -> RunConfig:
+    """Validate a parsed run description; ConfigError with every problem found, one line each."""
+    if not isinstance(raw, Mapping):
+        raise ConfigError([f"a run description must be a mapping, got {type(raw).__name__}"])
+    problems = [f"{key}: unknown key (known: {', '.join(TOP_LEVEL_KEYS)})" for key in raw if key not in TOP_LEVEL_KEYS]
+    own: dict[str, Any] = {}
+    for spec in RUN_PARAMS:
+        value, problem = checked_value(spec, raw.get(spec.name, spec.default), spec.name)
+        problems += [problem] if problem else []
+        own[spec.name] = spec.default if problem else value
+    record = _record(raw.get("record"), problems)
+    description = {k: v for k, v in raw.items() if k in NODE_SECTIONS}
+    try:
+        description["spinners"] = sim_section.spinners_of(raw)
+    except ConfigError as exc:
+        problems += exc.problems
+        description["spinners"] = []
+    checked = {**description, "mode": own["mode"]}
+    node_params: dict[str, dict[str, Any]] = {}
+    for name, reader in (("shaker", shaker_section.shaker_parameters), ("sim", sim_section.sim_parameters),
+                         ("tracker", tracker_section.tracker_parameters)):
+        try:
+            node_params[name] = reader(checked)
+        except ConfigError as exc:
+            problems += exc.problems
+    if problems:
+        raise ConfigError(problems)
+    return RunConfig(name=own["name"], mode=own["mode"], duration_s=own["duration_s"], settle_s=own["settle_s"],
+                     record=record, description=description, shaker_params=node_params["shaker"],
+                     sim_params=node_params["sim"], tracker_params=node_params["tracker"])
 
 
 def load(path: Path | None = None) -> RunConfig:
@@ -217,3 +158,23 @@ def load(path: Path | None = None) -> RunConfig:
     except yaml.YAMLError as exc:
         raise ValueError(f"run description {path} is not valid YAML: {exc}") from None
     return from_dict(raw or {})
+
+
+def session_description(run_yaml: Mapping[str, Any]) -> dict[str, Any]:
+    """The run description of a session's ``run.yaml`` (parsed): its ``run`` mapping.
+
+    The one schema ``spinner-lab run`` writes: ``{software_version, python, run: <description>}``.
+    """
+    run = run_yaml.get("run") if isinstance(run_yaml, Mapping) else None
+    if not isinstance(run, Mapping):
+        raise ValueError("not a session's run.yaml: no 'run' mapping (the run description)")
+    return dict(run)
+
+
+def spinners_of(run_yaml: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The spinners of a session's ``run.yaml`` (parsed), each with every key: ``design``,
+    ``chirality``, ``position_mm`` [x, y], ``free_speed_rad_s``, ``theta0_rad``.
+
+    ValueError (ConfigError) if the file is not a session's run.yaml or its spinners are invalid.
+    """
+    return sim_section.spinners_of(session_description(run_yaml))

@@ -44,64 +44,28 @@ def write_params(path: Path, node_name: str, params: dict[str, Any]) -> Path:
 def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]]:
     """{process name: (package, executable, parameters)} for every node of the run, in start order.
 
-    The recorder is first so that it sees every topic from the start; the source of
-    the clock (spinner_sim) is last.
+    The parameters are the node packages' own reading of the run description (validated in
+    :func:`spinner_lab.run_config.from_dict`), plus the run's start-up orchestration. The
+    recorder is first so that it sees every topic from the start; the source of the clock
+    (spinner_sim) is last.
     """
     sim = cfg.mode == "sim"
-    xs = [s.position_mm[0] for s in cfg.spinners]
-    ys = [s.position_mm[1] for s in cfg.spinners]
-    exclude = list(cfg.record.exclude)
     nodes: dict[str, tuple[str, str, dict[str, Any]]] = {}
     nodes["recorder"] = ("spinner_lab", "recorder", {
         "topics": [] if cfg.record.topics == "all" else list(cfg.record.topics),
-        "exclude": exclude or [""],
+        "exclude": list(cfg.record.exclude) or [""],
     })
-    nodes["shaker"] = ("shaker_bridge", "shaker_node", {
-        "backend": "sim" if sim else "nidaqmx",
-        "frequency_hz": cfg.drive.frequency_hz,
-        "gamma_g": cfg.drive.gamma_g,
-        "ramp_g_s": cfg.drive.ramp_g_s,
-        "autostart": True,
-        "seed": cfg.seed,
-    })
-    camera_mode = (not sim) or cfg.sim_output == "camera"
-    if camera_mode:
-        nodes["tracker"] = ("spinner_tracker", "tracker_node", {
-            "input": "topic",
-            "image_transport": "raw",
-            "queue_depth": 1000 if sim else 5,  # simulation: measure every frame, even if briefly starved
-            "px_per_mm": cfg.camera.px_per_mm,
-            "anchors_x_mm": xs,
-            "anchors_y_mm": ys,
-            # in simulation the first frame shows theta(0): report absolute angles from it
-            "initial_theta_rad": [s.theta0_rad for s in cfg.spinners] if sim else [0.0],
-        })
+    nodes["shaker"] = ("shaker_bridge", "shaker_node", cfg.shaker_params)
+    if cfg.measures_frames:
+        nodes["tracker"] = ("spinner_tracker", "tracker_node", cfg.tracker_params)
     if sim:
         nodes["sim"] = ("spinner_sim", "sim_node", {
-            "output_mode": cfg.sim_output,
-            "designs": [s.design for s in cfg.spinners],
-            "chiralities": [s.chirality for s in cfg.spinners],
-            "positions_x_mm": xs,
-            "positions_y_mm": ys,
-            "free_speeds_rad_s": [s.free_speed_rad_s for s in cfg.spinners],
-            "theta0_rad": [s.theta0_rad for s in cfg.spinners],
-            "frequency_hz": cfg.drive.frequency_hz,
-            "gamma_g": cfg.drive.gamma_g,
-            "follow_shaker": cfg.follow_shaker,
-            "real_time_factor": cfg.real_time_factor,
+            **cfg.sim_params,
             "publish_clock": True,
             "start_delay_s": START_DELAY_S,
             # the recorder and the tracker must be listening before the first frame
             "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel",
-                                     *(["camera/image_raw", "camera/camera_info"] if camera_mode else [])],
-            "frame_rate_hz": cfg.camera.frame_rate_hz,
-            "width_px": cfg.camera.width_px,
-            "height_px": cfg.camera.height_px,
-            "px_per_mm": cfg.camera.px_per_mm,
-            "noise_dn": cfg.camera.noise_dn,
-            "blur_px": cfg.camera.blur_px,
-            "publish_compressed": cfg.camera.compressed == "png",
-            "seed": cfg.seed,
+                                     *(["camera/image_raw", "camera/camera_info"] if cfg.measures_frames else [])],
         })
     return nodes
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from spinner_common.verbs import CliError
+from spinner_common.verbs import CliError, run_verb
 from spinner_sim.cli import ForceProfileVerb, SimulateVerb, SweepVerb, TorqueMapVerb
 from spinner_sim.dynamics import point_source_force
 from spinner_sim.geometry import point_mass_g
@@ -106,3 +106,24 @@ def test_torque_map_and_sweep_verbs_write_csv_and_png(tmp_path):
     assert (tmp_path / "s.png").stat().st_size > 0
     with pytest.raises(CliError, match="workers"):
         run(SweepVerb, ["--kind", "locking-band", "--workers", "0", "--out", str(tmp_path / "b.csv")])
+
+
+def test_simulate_reads_a_run_description_as_its_config(tmp_path):
+    """`simulate --config` takes the spinners, drive and duration of a `spinner-lab run` description."""
+    import yaml
+
+    run = {"name": "pair", "mode": "sim", "duration_s": 20.0, "camera": {"width_px": 576},
+           "drive": {"frequency_hz": 70.0, "gamma_g": 1.2, "ramp_g_s": 0.2},
+           "spinners": [{"position_mm": [-15.0, 0.0], "theta0_rad": 0.1}, {"position_mm": [15.0, 0.0]}]}
+    cfg = tmp_path / "run.yaml"
+    cfg.write_text(yaml.safe_dump(run))
+    out = tmp_path / "traj.csv"
+    assert run_verb(SimulateVerb, ["--config", str(cfg), "--sample-hz", "1", "--out", str(out)]) == 0
+    from spinner_sim.run_section import model_config
+
+    assert model_config(run)["drive"] == {"frequency_hz": 70.0, "gamma_g": 1.2}  # what the model was given
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert table[-1, 0] == pytest.approx(20.0) and table[0, 1:3].tolist() == [0.1, 0.0]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**run, "drive": {"gamma_g": 6}}))
+    assert run_verb(SimulateVerb, ["--config", str(bad), "--out", str(out)]) == 2

@@ -96,3 +96,11 @@ def test_outline_matches_the_model_skeleton_of_the_same_chirality(chirality):
     poly = load_outline("main", chirality)
     assert Path(poly).contains_points(skel).all()
     assert _distance_to_polygon(skel, poly).min() > 0.3
+
+
+def test_the_designs_are_declared_once():
+    """One list of designs (the shipped outlines'); the model's parameters and the node take it from there."""
+    from spinner_sim import geometry, node_params, params
+
+    assert params.DESIGNS is DESIGNS and geometry.DESIGNS is DESIGNS
+    assert next(s for s in node_params.PARAMS if s.name == "designs").choices is DESIGNS

@@ -26,6 +26,8 @@ camera:
   noise_dn: 5.0
   blur_px: 1.0
   compressed: png              # also publish camera/image_raw/compressed (lossless PNG)
+# Optional: shaker: {backend: sim, ceiling_g: 3.0, ...} (shaker_bridge/node_params.py) and
+# tracker: {method: profile, config_file: tracker.yaml, ...} (spinner_tracker/node_params.py).
 record:
   topics: all                  # all | list of topic names
   exclude: ['^/camera/image_raw$']  # regular expressions; the lossless PNG copy is recorded instead

@@ -8,9 +8,13 @@ default 0.05 s blocks), ``shaker/accel`` (AccelBlock, raw calibrated samples in
 (std_msgs/Empty): with ``heartbeat_timeout_s`` > 0 the drive is cut when neither a
 heartbeat nor a command arrives in time (loss of the ROS side).
 
-Timing: the ``sim`` backend is stepped by a timer on the node clock, so with
-``use_sim_time`` it runs on the simulated clock, as fast as that goes. A hardware
-backend is stepped by its own thread, paced by the DAQ's sample clock; if the
+The backend is any registered in the entry-point group ``spinner_lab.shaker_backends``
+(parameter ``backend``); its own parameters (``ShakerBackend.PARAMS``) are declared
+beside the node's (:mod:`shaker_bridge.node_params`).
+
+Timing: a simulated plant (``paced_by_node_clock``, e.g. ``sim``) is stepped by a timer
+on the node clock, so with ``use_sim_time`` it runs on the simulated clock, as fast as
+that goes. A hardware backend is stepped by its own thread, paced by the DAQ's sample clock; if the
 process dies, the DAQ halts on underflow (no regeneration) and the output idles at
 zero volts. All control logic is in :mod:`shaker_bridge.controller`.
 """

@@ -1,7 +1,8 @@
 """Shared helpers for the project's thin rclpy nodes: parameters, diagnostics, time.
 
 Every node declares its parameters with a description and, for numbers, a range
-(`declare_parameters`), refuses bad values at run time with a reason and keeps
+(`declare_parameters`: a value of the wrong type, out of range, or for a parameter the node
+does not declare stops it at start-up), refuses bad values at run time with a reason and keeps
 running (`ParameterGuard`), publishes `diagnostics` at 1 Hz (`diagnostic_status`),
 and converts between ROS stamps and integer nanoseconds in one place.
 """

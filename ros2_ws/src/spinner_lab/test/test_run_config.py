@@ -10,10 +10,11 @@ from spinner_common.params import ConfigError
 from spinner_lab.run_cli import _write_session_description
 from spinner_lab.run_config import default_run_path, from_dict, load, session_description, spinners_of
 from spinner_lab.run_nodes import node_parameters
-from spinner_sim import params as model
 from spinner_sim.node_params import PARAMS as SIM_PARAMS
 from spinner_sim.outlines import DESIGNS, outline_radius_mm
 from spinner_tracker.node_params import node_param_specs as tracker_specs
+
+from spinner_sim import params as model
 
 
 def _default(**changes) -> dict:

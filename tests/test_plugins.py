@@ -106,12 +106,11 @@ def test_the_run_checks_a_registered_backend_and_source_against_their_own_parame
     assert cfg.shaker_params["backend"] == "stiff" and cfg.shaker_params["gain_g_per_v"] == 1.1
     with pytest.raises(ConfigError, match=r"shaker.gain_g_per_v = 0 is outside its range \[0.1, 10.0\]"):
         from_dict({**raw, "shaker": {"backend": "stiff", "gain_g_per_v": 0}})
-    hardware = from_dict({**raw, "mode": "hardware", "shaker": {"drive_map_file": str(_sim_map())},
-                          "tracker": {"source": "blank:3", "level_dn": 90}})
+    rig = {"drive_map_file": str(_sim_map()), "calibration_v_per_g": [0.1, -0.1]}
+    hardware = from_dict({**raw, "mode": "hardware", "shaker": rig, "tracker": {"source": "blank:3", "level_dn": 90}})
     assert hardware.tracker_params["source"] == "blank:3" and hardware.tracker_params["level_dn"] == 90
     with pytest.raises(ConfigError, match=r"tracker.level_dn = 300 is outside its range \[0, 255\]"):
-        from_dict({**raw, "mode": "hardware", "shaker": {"drive_map_file": str(_sim_map())},
-                   "tracker": {"source": "blank:3", "level_dn": 300}})
+        from_dict({**raw, "mode": "hardware", "shaker": rig, "tracker": {"source": "blank:3", "level_dn": 300}})
     with open_source("blank:3", level_dn=7) as source:
         frames = list(source)
     assert len(frames) == 3 and int(frames[0].image[0, 0]) == 7

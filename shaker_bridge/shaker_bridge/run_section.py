@@ -89,7 +89,11 @@ def _setpoint_problems(params: dict[str, Any], defaults: dict[str, Any]) -> list
         ok, reason = ceiling.check_setpoint(f_hz, gamma_g)
         if not ok:
             problems.append(f"drive.gamma_g = {gamma_g} at drive.frequency_hz = {f_hz}: {reason}")
-    map_path = value["drive_map_file"] or backend_class(value["backend"]).default_drive_map
+    backend = backend_class(value["backend"])
+    if not backend.knows_its_calibration and not any(value["calibration_v_per_g"]):
+        problems.append(f"shaker.calibration_v_per_g is required with the {value['backend']} backend "
+                        "(the two accelerometers' commissioned sensitivities, V/g)")
+    map_path = value["drive_map_file"] or backend.default_drive_map
     if map_path is None:
         problems.append(f"shaker.drive_map_file is required with the {value['backend']} backend "
                         "(the map of a commissioning sweep)")

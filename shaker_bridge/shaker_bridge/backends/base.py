@@ -81,6 +81,9 @@ class ShakerBackend(ABC):
     hardware, which a thread steps as fast as the DAQ's sample clock delivers blocks."""
     default_drive_map: ClassVar[Path | None] = None
     """The drive map used when none is given (None: a commissioning sweep's map is required)."""
+    knows_its_calibration: ClassVar[bool] = False
+    """True if :meth:`commissioned_calibration` gives one (a simulated plant knows its sensors);
+    False: the accelerometer sensitivities must be given (checked before a run starts)."""
 
     def __init__(
         self,

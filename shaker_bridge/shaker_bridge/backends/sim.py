@@ -116,6 +116,7 @@ class SimBackend(ShakerBackend):
     PARAMS = (ParamSpec("seed", 0, "seed of the simulated plant", 0, 2**31 - 1),)
     paced_by_node_clock = True
     default_drive_map = DEFAULT_SIM_MAP
+    knows_its_calibration = True
 
     def __init__(
         self,

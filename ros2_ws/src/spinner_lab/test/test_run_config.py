@@ -99,6 +99,11 @@ def test_every_problem_is_reported_at_once():
         assert any(p.startswith(key) for p in problems), key
 
 
+def test_a_hardware_run_needs_the_rigs_commissioning_before_it_starts():
+    problems = _problems(_default(mode="hardware"))
+    assert [p.split(" is required")[0] for p in problems] == ["shaker.calibration_v_per_g", "shaker.drive_map_file"]
+
+
 def test_spinners_too_close_are_refused_by_the_models_one_spacing_check():
     """The run and the model refuse the same pairs with the same reason (the one check, spinner_sim.params)."""
     limit = 2 * max(outline_radius_mm(d) for d in DESIGNS)

@@ -22,6 +22,12 @@ import numpy as np
 SYMMETRY_PERIOD_RAD = 2.0 * math.pi / 3.0
 ANTI_PHASE_RAD = math.pi / 3.0
 MODES = ("in-phase", "anti-phase", "intermediate", "drift", "amplitude-death")
+MODE_TOLERANCE_RAD = math.pi / 12.0
+"""A locked pair is in-phase / anti-phase when its folded mean phase is this close to 0 / pi/3."""
+DEATH_FRACTION = 0.1
+"""A pair is stopped (amplitude death) below this fraction of its reference speed."""
+EXPERIMENT_FRAME_RATE_HZ = 3.0
+"""The paper's camera rate: the authors' recordings are sampled at it, and so are the model's analyses."""
 
 
 def trailing_mean(values: np.ndarray, window: int) -> np.ndarray:
@@ -97,8 +103,8 @@ def classify(
     reference_speed_rad_s: float | None = None,
     revolution_speed_rad_s: float | None = None,
     tail_fraction: float = 0.5,
-    death_fraction: float = 0.1,
-    mode_tolerance_rad: float = math.pi / 12.0,
+    death_fraction: float = DEATH_FRACTION,
+    mode_tolerance_rad: float = MODE_TOLERANCE_RAD,
     death_window_s: float | None = None,
 ) -> PhaseClass:
     """Classify a pair record into in-phase / anti-phase / intermediate / drift / amplitude death.
@@ -151,13 +157,17 @@ def classify(
     if abs(smooth[-1] - smooth[-tail]) > ANTI_PHASE_RAD:
         return PhaseClass("drift", math.nan, slope, last_rev_speed)
     mean_phase = float(fold_phase(smooth[-1]))
-    if mean_phase <= mode_tolerance_rad:
-        mode = "in-phase"
-    elif mean_phase >= ANTI_PHASE_RAD - mode_tolerance_rad:
-        mode = "anti-phase"
-    else:
-        mode = "intermediate"
-    return PhaseClass(mode, mean_phase, slope, last_rev_speed)
+    return PhaseClass(locked_mode(mean_phase, mode_tolerance_rad), mean_phase, slope, last_rev_speed)
+
+
+def locked_mode(mean_phase_rad: float, tolerance_rad: float = MODE_TOLERANCE_RAD) -> str:
+    """The mode of a locked pair from its folded mean phase (rad, in [0, pi/3]).
+
+    'in-phase' within ``tolerance_rad`` of 0, 'anti-phase' within it of pi/3, else 'intermediate'.
+    """
+    if mean_phase_rad <= tolerance_rad:
+        return "in-phase"
+    return "anti-phase" if mean_phase_rad >= ANTI_PHASE_RAD - tolerance_rad else "intermediate"
 
 
 def _death_samples(t_s: np.ndarray, death_window_s: float) -> int:

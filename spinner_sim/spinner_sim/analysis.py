@@ -2,8 +2,8 @@
 
 Units: mm, s, rad; torques normalised by tau_p = I Omega_n / tau_nu. Phase
 conventions (trailing mean over one revolution, folding into [0, pi/3], the
-classification) live in ``spinner_common.phase``, shared with the session
-analyser. Sweeps run through :func:`spinner_sim.sweep.run_tasks` (local processes or
+classification) live in ``spinner_common.phase``, shared with the lab's analysis
+of recordings. Sweeps run through :func:`spinner_sim.sweep.run_tasks` (local processes or
 Dask), one task per simulation, with identical results either way.
 """
 
@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from spinner_common.phase import PhaseClass, classify, fold_phase, smooth_one_revolution
+from spinner_common.phase import EXPERIMENT_FRAME_RATE_HZ, PhaseClass, classify, fold_phase, smooth_one_revolution
 
 from .dynamics import SimResult, SpinnerModel, point_source_force
 from .geometry import max_radius_mm, pair_centres_mm, point_mass_g
@@ -26,9 +26,7 @@ from .params import SimParams, Spinner
 from .sweep import run_tasks
 from .wave_force import NEWTON_PER_G_MM_S2
 
-FPS = 3.0  # the experiment's frame rate; analyses sample the model at it
-
-
+FPS = EXPERIMENT_FRAME_RATE_HZ  # analyses sample the model at the experiment's frame rate
 
 
 def force_profile_n(params: SimParams, r_mm: np.ndarray) -> np.ndarray:
@@ -219,7 +217,7 @@ def mean_phase_sweep(
     """Mean phase (folded into [0, pi/3]) after ``revolutions`` for each d/lambda x phi(0) (Fig. 5b).
 
     phi(0) takes ``n_initial`` values uniformly in [0, pi/3]; both spinners start at
-    the free speed. Rows carry the mode of ``phase_analysis.classify``
+    the free speed. Rows carry the mode of ``spinner_common.phase.classify``
     (``amplitude_death`` marks stopped pairs).
     """
     d_mm, r_range = _sweep_spacings(base, d_over_lambda)

@@ -55,3 +55,12 @@ def test_core_importing_rclpy_breaks_ros_free_cores(tmp_path):
     result = _lint(tmp_path)
     assert result.returncode != 0
     assert "Cores are ROS-free" in result.stdout and "BROKEN" in result.stdout
+
+
+def test_analysis_maths_importing_the_plots_breaks_its_contract(tmp_path):
+    _copy_tree(tmp_path)
+    maths = tmp_path / "spinner_lab" / "analysis" / "pair.py"
+    maths.write_text(maths.read_text() + "\nimport spinner_lab.analysis.plots  # noqa: E402,F401\n")
+    result = _lint(tmp_path)
+    assert result.returncode != 0
+    assert "Analysis: the maths" in result.stdout and "BROKEN" in result.stdout

@@ -79,6 +79,7 @@ def test_run_records_every_topic_with_the_run_description_and_analyses_it(sessio
     assert meta["custom_data"]["spinner_lab.dropped_messages"] == "0"
     summary = yaml.safe_load((session / "analysis" / "summary.yaml").read_text())
     assert summary["tracking_error"]["branch_slips"] == [0, 0]
+    assert summary["pairs"][0]["free_speed_rad_s"] == pytest.approx(0.19)  # from run.yaml, as the run wrote it
     assert max(summary["tracking_error"]["max_abs_rad"]) < np.radians(0.1)
     assert (session / "analysis" / "phase_difference.png").stat().st_size > 10_000
 

@@ -1,9 +1,11 @@
 """``spinner-lab analyze DIR|CSV [--out DIR] [--authors-data]``: phase analysis of a run.
 
-Prints one line per record (mode, mean phase, drift rate, window) and, last, the
-output directory. ``--authors-data`` analyses the authors' experimental data: the
-given DataCollection directory or CSV, or without a path the copy shipped with
-spinner_lab; each data set goes to its own sub-directory of the output directory.
+DIR|CSV: a session (directory, bag directory, .mcap), a ``spinner-lab simulate``
+trajectory CSV, a ``spinner-lab track`` CSV or an authors' CSV. Prints one line per
+record (mode, mean phase, drift rate, window) and, last, the output directory.
+``--authors-data`` analyses the authors' experimental data: the given DataCollection
+directory or CSV, or without a path the copy shipped with spinner_lab; each data set
+goes to its own sub-directory of the output directory.
 """
 
 from __future__ import annotations
@@ -37,17 +39,20 @@ class AnalyzeVerb(Verb):
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("path", type=Path, nargs="?",
-                            help="session directory, bag directory, .mcap, spinner-lab simulate CSV or authors' CSV")
+                            help="session directory, bag directory, .mcap, spinner-lab simulate CSV, "
+                                 "spinner-lab track CSV or authors' CSV")
         parser.add_argument("--out", type=Path, help="output directory (default: <session>/analysis, "
                                                      "or <csv stem>_analysis beside a CSV)")
         parser.add_argument("--pair", type=_pair, metavar="I,J",
-                            help="spinner ids to analyse, phi = theta_J - theta_I (default 1,2 / the two seen most)")
+                            help="spinner ids to analyse, phi = theta_J - theta_I (default 1,2 of a simulate CSV, "
+                                 "else the two seen most)")
         parser.add_argument("--authors-data", action="store_true",
                             help="analyse the authors' experimental data (PATH, or the copy shipped with spinner_lab)")
 
     def main(self, args: argparse.Namespace) -> int:
-        from spinner_lab.authors_data import analyze_authors_csv, analyze_authors_data, bundled_data_dir
-        from spinner_lab.session_analysis import analyze_session, format_result
+        from spinner_lab.analysis.analyze import analyze_authors_csv, analyze_authors_data, analyze_session
+        from spinner_lab.analysis.authors_data import bundled_data_dir
+        from spinner_lab.analysis.outputs import format_result
 
         path: Path | None = args.path
         if path is None and not args.authors_data:

@@ -169,7 +169,7 @@ class RunVerb(Verb):
             raise CliError(str(exc)) from None
         status = run_session(cfg, session)
         if status == 0 and not args.no_analysis:
-            from spinner_lab.session_analysis import analyze_session
+            from spinner_lab.analysis.analyze import analyze_session
 
             try:
                 analyze_session(session, out_dir=session / "analysis")

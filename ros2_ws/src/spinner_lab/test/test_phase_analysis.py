@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from spinner_lab.authors_data import bundled_data_dir
+from spinner_lab.analysis.authors_data import bundled_data_dir
 
 from spinner_common import phase as PA
 
@@ -86,3 +86,16 @@ def test_split_bistable():
     assert not PA.split_bistable([0.5, 0.52, 0.55, 0.6]).bistable
     with pytest.raises(ValueError):
         PA.split_bistable([])
+
+
+def test_death_window_recognises_a_pair_that_stops_late_in_its_record():
+    t = np.arange(0, 120, 1 / 3)
+    speed = np.where(t < 110, 0.19, 0.002)  # stops 10 s before the end
+    phi = np.full(t.size, PA.ANTI_PHASE_RAD)
+    assert PA.classify(t, phi, speed).mode != "amplitude-death"  # the default test looks at the last half
+    late = PA.classify(t, phi, speed, death_window_s=5.0)
+    assert late.mode == "amplitude-death"
+    assert late.mean_speed_rad_s == pytest.approx(0.002)
+    assert PA.classify(t, phi, np.full(t.size, 0.19), death_window_s=5.0).mode == "anti-phase"
+    with pytest.raises(ValueError, match="death_window_s"):
+        PA.classify(t, phi, speed, death_window_s=0.0)

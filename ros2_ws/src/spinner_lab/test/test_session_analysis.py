@@ -1,4 +1,4 @@
-"""Session analysis: the authors' data, simulate-style CSVs and recorded sessions."""
+"""Analysis of recorded sessions and of the project's tables (simulate and track CSVs), and the verb."""
 
 from __future__ import annotations
 
@@ -10,167 +10,24 @@ import numpy as np
 import pytest
 import yaml
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-from spinner_common.phase import ANTI_PHASE_RAD, classify, fold_phase, trailing_mean
-from spinner_lab.analyze_cli import AnalyzeVerb
-from spinner_lab.authors_data import (
-    analyze_authors_csv,
-    analyze_authors_data,
+from spinner_common.phase import ANTI_PHASE_RAD, fold_phase, trailing_mean
+from spinner_lab.analysis.analyze import analyze_session
+from spinner_lab.analysis.authors_data import (
     bundled_data_dir,
-    fit_trailing_window,
-    load_non_identical,
-    read_authors_csv,
-    read_sweep,
 )
+from spinner_lab.analyze_cli import AnalyzeVerb
+from spinner_lab.run_cli import _write_session_description as write_session_description
+from spinner_lab.run_config import from_dict
 from spinner_lab.session import QosProfile, SessionWriter, TopicInfo
 from spinner_lab.session.schema import message_definition
-from spinner_lab.session_analysis import analyze_session
+from spinner_sim.render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose, write_frames
+from spinner_tracker.cli import TrackVerb
 
 DATA = bundled_data_dir()
 REPO = Path(__file__).resolve().parents[4]
 STATE_TYPE = "spinner_interfaces/msg/SpinnerStateArray"
 FPS = 3.0
 OMEGA = 0.19
-
-
-# ----------------------------------------------------------------------------- authors' data
-@pytest.fixture(scope="module")
-def authors(tmp_path_factory):
-    return analyze_authors_data(DATA, tmp_path_factory.mktemp("authors"), plots=False)
-
-
-@pytest.mark.parametrize("raw_name, smooth_name", [
-    ("Bistability/bistability_timetraj_raw.csv", "Bistability/bistability_timetraj_smooth.csv"),
-    ("NonIdenticalTrials/phaselock_phase_raw.csv", "NonIdenticalTrials/phaselock_phase_smooth.csv"),
-    ("NonIdenticalTrials/phaselock_ang1_raw.csv", "NonIdenticalTrials/phaselock_ang1_smooth.csv"),
-    ("NonIdenticalTrials/phaselock_ang2_raw.csv", "NonIdenticalTrials/phaselock_ang2_smooth.csv"),
-    # the file named ang1_smooth holds the smoothed speed of spinner 2 (see data README)
-    ("NonIdenticalTrials/phasedrift_ang2_raw.csv", "NonIdenticalTrials/phasedrift_ang1_smooth.csv"),
-])
-def test_trailing_mean_reproduces_the_authors_smooth_series(raw_name, smooth_name):
-    raw, smooth = read_authors_csv(DATA / raw_name), read_authors_csv(DATA / smooth_name)
-    assert raw.shape == smooth.shape
-    for r, s in zip(raw, smooth, strict=True):
-        window, err = fit_trailing_window(r, s)
-        assert err < 1e-12
-        assert np.max(np.abs(trailing_mean(r, window) - s)) == err
-        # one revolution at the speeds of these spinners (0.11 to 0.22 rad/s, paper)
-        assert 0.10 <= 2 * math.pi * FPS / window <= 0.24
-        # and no other short window does as well (the fit is not degenerate)
-        assert np.max(np.abs(trailing_mean(r, window + 2) - s)) > 1e3 * max(err, 1e-15)
-
-
-def test_non_identical_windows_are_one_revolution_at_the_measured_speed():
-    for name in ("phaselock", "phasedrift"):
-        pair, window = load_non_identical(DATA, name)
-        if window is None:  # phasedrift: no smoothed phase; check its speed file instead
-            raw = read_authors_csv(DATA / "NonIdenticalTrials/phasedrift_ang2_raw.csv")[0]
-            smooth = read_authors_csv(DATA / "NonIdenticalTrials/phasedrift_ang1_smooth.csv")[0]
-            window = fit_trailing_window(raw, smooth)[0]
-        speed = float(np.mean(np.abs(pair.omega_rad_s)))
-        assert window == pytest.approx(2 * math.pi * FPS / speed, rel=0.03)
-
-
-def test_speed_files_integrate_to_the_phase_difference():
-    for name in ("phaselock", "phasedrift"):
-        pair, _ = load_non_identical(DATA, name)
-        assert not pair.warnings
-        np.testing.assert_allclose(pair.theta_rad[:, 1] - pair.theta_rad[:, 0], pair.phi_rad, atol=1e-12)
-
-
-def test_bistability_trials_split_into_in_phase_and_anti_phase(authors):
-    result = authors["bistability"]
-    assert len(result.pairs) == 16
-    modes = [p.mode for p in result.pairs]
-    assert set(modes) == {"in-phase", "anti-phase"}
-    assert 5 <= modes.count("in-phase") <= 11  # "roughly equal probabilities"
-    assert result.bistable is not None and result.bistable.bistable
-    assert result.mode == "bistable"
-    groups = {tuple(sorted(i for i, m in enumerate(modes) if m == name)) for name in ("in-phase", "anti-phase")}
-    assert groups == {result.bistable.low_members, result.bistable.high_members}
-
-
-def test_bistability_group_means_are_the_distance_sweep_rows_at_28_mm(authors):
-    sweep = np.loadtxt(DATA / "DistanceSweep/distancesweep.csv", delimiter=",", skiprows=1)
-    rows = sweep[sweep[:, 2] == 28]
-    assert len(rows) == 2  # two rows: classified bistable by the authors
-    b = authors["bistability"].bistable
-    mean_phases = np.array([p.mean_phase_rad for p in authors["bistability"].pairs])
-    for mean, members in ((b.low_mean_rad, b.low_members), (b.high_mean_rad, b.high_members)):
-        row = rows[np.argmin(np.abs(rows[:, 0] - mean))]
-        assert mean == pytest.approx(row[0], abs=1e-12)
-        assert np.std(mean_phases[list(members)]) == pytest.approx(row[1], abs=1e-12)
-
-
-def test_phase_lock_pair_locks_near_anti_phase(authors):
-    (p,) = authors["phaselock"].pairs
-    assert p.mode == "anti-phase"
-    assert 0.8 < p.mean_phase_rad < ANTI_PHASE_RAD  # "not exactly pi/3"
-    assert abs(p.drift_rate_rad_s) < 0.01
-
-
-def test_phase_drift_pair_drifts_at_about_0_05_rad_s(authors):
-    (p,) = authors["phasedrift"].pairs
-    assert p.mode == "drift"
-    assert math.isnan(p.mean_phase_rad)
-    assert 0.04 < p.drift_rate_rad_s < 0.07
-
-
-def test_every_amplitude_death_trial_stops_near_anti_phase(authors):
-    result = authors["amplitude_death"]
-    assert len(result.pairs) == 7
-    assert result.mode == "amplitude-death"
-    for p in result.pairs:
-        assert p.mode == "amplitude-death"
-        assert abs(p.mean_phase_rad - ANTI_PHASE_RAD) < math.pi / 12
-
-
-def test_authors_outputs_are_written(authors):
-    for name, result in authors.items():
-        summary = yaml.safe_load((result.files[-1]).read_text())
-        assert summary["mode"] == result.mode
-        assert all(f.exists() and f.stat().st_size > 0 for f in result.files), name
-
-
-def test_bistability_classification_does_not_need_the_fitted_windows(tmp_path, authors):
-    raw = DATA / "Bistability" / "bistability_timetraj_raw.csv"
-    (tmp_path / raw.name).write_bytes(raw.read_bytes())  # no *_smooth.csv beside it: nominal 0.19 rad/s window
-    alone = analyze_authors_csv(tmp_path / raw.name, tmp_path / "out", plots=False)
-    assert {p.window_samples for p in alone.pairs} == {round(2 * math.pi / OMEGA * FPS)}
-    assert [p.mode for p in alone.pairs] == [p.mode for p in authors["bistability"].pairs]
-    assert alone.bistable.bistable
-
-
-@pytest.mark.parametrize("rel, bistable", [
-    ("DistanceSweep/distancesweep.csv", {28.0, 31.0, 32.0}),
-    ("FrequencySweep/frequencysweep.csv", {74.0, 90.0}),
-])
-def test_sweep_points_with_two_groups_are_bistable_the_rest_intermediate(rel, bistable):
-    _, points = read_sweep(DATA / rel)
-    assert {p.value for p in points if p.regime == "bistable"} == bistable
-    assert {p.regime for p in points if p.value not in bistable} == {"intermediate"}
-
-
-def test_authors_summary_lists_every_data_set(authors, tmp_path):
-    summary_path = authors["bistability"].files[-1].parent.parent / "summary.yaml"
-    doc = yaml.safe_load(summary_path.read_text())
-    assert {k: v["mode"] for k, v in doc["data_sets"].items()} == {
-        "bistability": "bistable", "phaselock": "anti-phase", "phasedrift": "drift",
-        "amplitude_death": "amplitude-death"}
-    regimes = {p["value"]: p["regime"] for p in doc["distance_sweep"]["points"]}
-    assert regimes[28.0] == "bistable"
-
-
-def test_death_window_recognises_a_pair_that_stops_late_in_its_record():
-    t = np.arange(0, 120, 1 / FPS)
-    speed = np.where(t < 110, OMEGA, 0.002)  # stops 10 s before the end
-    phi = np.full(t.size, ANTI_PHASE_RAD)
-    assert classify(t, phi, speed).mode != "amplitude-death"  # the default test looks at the last half
-    late = classify(t, phi, speed, death_window_s=5.0)
-    assert late.mode == "amplitude-death"
-    assert late.mean_speed_rad_s == pytest.approx(0.002)
-    assert classify(t, phi, np.full(t.size, OMEGA), death_window_s=5.0).mode == "anti-phase"
-    with pytest.raises(ValueError, match="death_window_s"):
-        classify(t, phi, speed, death_window_s=0.0)
 
 
 # ----------------------------------------------------------------------------- simulate-style CSV
@@ -228,6 +85,35 @@ def test_simulate_csv_smoothing_window_is_one_revolution(tmp_path):
     np.testing.assert_allclose(p.phi_smooth_rad, trailing_mean(theta[:, 1] - theta[:, 0], p.window_samples))
 
 
+def test_a_track_csv_of_rendered_frames_is_analysed_like_their_ground_truth(tmp_path, capsys):
+    """Frames drawn by the model's renderer, tracked by `spinner-lab track`, analysed by `spinner-lab analyze`."""
+    fps, omega = 3.0, 0.5  # faster than the real spinners: two revolutions in 80 frames
+    t = np.arange(80) / fps
+    phi = ANTI_PHASE_RAD + 0.5 * np.exp(-t / 8.0)  # relaxing into anti-phase
+    theta = np.column_stack([omega * t, omega * t + phi])
+    renderer = FrameRenderer(CameraModel(width_px=576, height_px=240, px_per_mm=12.0), SceneStyle(seed=3))
+    write_frames(tmp_path / "frames", renderer, t, lambda ts: [
+        SpinnerPose("main", 1, (x, 0.0), float(np.interp(ts, t, theta[:, k]))) for k, x in enumerate((-14.0, 14.0))],
+        ground_truth_csv=tmp_path / "ground_truth.csv")
+    (tmp_path / "frames" / "frame_000040.png").write_bytes(b"\x89PNG broken")  # one unreadable frame: COASTING
+    (tmp_path / "tracker.yaml").write_text(f"initial_theta_rad: [{float(theta[0, 0])!r}, {float(theta[0, 1])!r}]\n")
+    track = tmp_path / "track.csv"
+    _verb(TrackVerb, [str(tmp_path / "frames"), "--fps", str(fps), "--config", str(tmp_path / "tracker.yaml"),
+                      "--out", str(track)])
+    capsys.readouterr()
+    assert _run([str(track), "--out", str(tmp_path / "out")]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].startswith("track: anti-phase") and lines[-1] == str(tmp_path / "out")
+    summary = yaml.safe_load((tmp_path / "out" / "summary.yaml").read_text())
+    assert summary["kind"] == "long-table-csv" and summary["pairs"][0]["n_samples"] == t.size
+    assert any("COASTING" in w for w in summary["warnings"])
+    table = np.genfromtxt(tmp_path / "out" / "phase.csv", delimiter=",", names=True)
+    np.testing.assert_allclose(table["phi_rad"], phi, atol=0.005)  # the tracker's angles, to 5 mrad
+    truth = analyze_session(tmp_path / "ground_truth.csv", tmp_path / "truth", plots=False).pairs[0]
+    assert truth.mode == "anti-phase"
+    assert summary["pairs"][0]["mean_phase_rad"] == pytest.approx(truth.mean_phase_rad, abs=0.005)
+
+
 # ----------------------------------------------------------------------------- sessions
 _STD_MSGS = {
     "std_msgs/msg/Header.msg": "builtin_interfaces/Time stamp\nstring frame_id\n",
@@ -271,11 +157,13 @@ def _state_cdr(store, stamp_ns: int, frame: int, source: str, thetas, omegas, st
 
 def _write_session(session: Path, schema: str, *, reset_at: int | None = None, lost_at: int | None = None,
                    noise_rad: float = 0.005, chunk_size_bytes: int = 768 * 1024,
-                   zero_start: bool = False, garbage_at: tuple[int, ...] = ()) -> np.ndarray:
-    """A `spinner-lab run`-style session of an anti-phase pair; returns the true angles (T, 2)."""
+                   zero_start: bool = False, garbage_at: tuple[int, ...] = (), kind: str = "anti-phase",
+                   free_speed_rad_s: float = OMEGA) -> np.ndarray:
+    """A `spinner-lab run` session (its run.yaml written by the run's own writer) of a pair locking as
+    ``kind`` says; returns the true angles (T, 2)."""
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(schema, STATE_TYPE))
-    t, truth = _synthetic("anti-phase")
+    t, truth = _synthetic(kind)
     truth = truth + np.array([0.3, 0.3 + 2 * math.pi / 3])  # the model's absolute angles (same phi mod 2 pi/3)
     omega = np.gradient(truth, t, axis=0)
     rng = np.random.default_rng(7)
@@ -288,7 +176,9 @@ def _write_session(session: Path, schema: str, *, reset_at: int | None = None, l
         tracked[reset_at:, 1] -= 2 * math.pi / 3
         resets[reset_at, 1] = True
     session.mkdir()
-    (session / "run.yaml").write_text(yaml.safe_dump({"spinners": [{"free_speed_rad_s": OMEGA}] * 2}))
+    write_session_description(session, from_dict({"spinners": [
+        {"position_mm": [-14.0, 0.0], "free_speed_rad_s": free_speed_rad_s},
+        {"position_mm": [14.0, 0.0], "free_speed_rad_s": free_speed_rad_s}]}))
     qos = (QosProfile(),)
     t0 = 1_700_000_000_000_000_000
     with SessionWriter(session / "bag", chunk_size_bytes=chunk_size_bytes) as w:
@@ -327,6 +217,15 @@ def test_session_is_analysed_end_to_end(tmp_path, state_schema):
     summary = yaml.safe_load((session / "analysis" / "summary.yaml").read_text())
     assert summary["mode"] == "anti-phase"
     assert summary["tracking_error"]["paired_samples"] == truth.shape[0]
+
+
+def test_the_free_speed_of_the_run_description_sets_the_window_of_a_stopped_pair(tmp_path, state_schema):
+    session = tmp_path / "session"
+    _write_session(session, state_schema, kind="amplitude-death", free_speed_rad_s=0.3)
+    (p,) = analyze_session(session, tmp_path / "out", plots=False).pairs
+    assert p.mode == "amplitude-death"
+    assert p.window_samples == round(2 * math.pi / 0.3 * FPS)  # one revolution at the run's free speed
+    assert yaml.safe_load((tmp_path / "out" / "summary.yaml").read_text())["pairs"][0]["free_speed_rad_s"] == 0.3
 
 
 @pytest.mark.parametrize("which", ["bag", "mcap"])
@@ -412,10 +311,14 @@ def test_session_without_state_topic_names_what_it_found(tmp_path):
 
 
 # ----------------------------------------------------------------------------- the verb
-def _run(argv: list[str]) -> int:
+def _verb(verb: type, argv: list[str]) -> int:
     parser = argparse.ArgumentParser()
-    AnalyzeVerb().add_arguments(parser)
-    return AnalyzeVerb().main(parser.parse_args(argv))
+    verb().add_arguments(parser)
+    return verb().main(parser.parse_args(argv))
+
+
+def _run(argv: list[str]) -> int:
+    return _verb(AnalyzeVerb, argv)
 
 
 def test_analyze_verb_prints_classification_then_out_dir(tmp_path, capsys):

@@ -15,6 +15,7 @@ from pathlib import Path
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 
+from .decoding import DecodedMessage, MessageDecoder
 from .mcap_io import PROFILE, ROSBAG2_RECORD, McapScan, topic_from_records
 from .metadata import METADATA_FILENAME, BagMetadata, TopicInfo, read_metadata_yaml
 
@@ -268,3 +269,38 @@ class SessionReader:
             yield from messages
             for w in summary.warnings:
                 self._warn(w)
+
+    def decoded_messages(self, topics: set[str] | None = None) -> Iterator[DecodedMessage]:
+        """Every readable message of ``topics`` (default all), decoded with the definitions stored in the files.
+
+        A requested topic whose type has no usable definition raises ValueError here,
+        before any message is read; without ``topics`` such topics are skipped with a
+        warning. Messages that do not decode are skipped and counted in one warning per topic.
+        """
+        infos = self.topics()
+        decoder = MessageDecoder(self.schemas())
+        wanted: set[str] = set()
+        for name in sorted(infos if topics is None else set(topics) & set(infos)):
+            try:
+                decoder.check(infos[name].type)
+            except ValueError as exc:
+                if topics is not None:
+                    raise ValueError(f"{self.path}: {name}: {exc}") from None
+                self._warn(f"{self.path}: {name}: {exc}; its messages are skipped")
+                continue
+            wanted.add(name)
+        return self._decoded(decoder, {name: infos[name].type for name in wanted})
+
+    def _decoded(self, decoder: MessageDecoder, types: dict[str, str]) -> Iterator[DecodedMessage]:
+        bad: dict[str, int] = {}
+        try:
+            for rec in self.messages(topics=set(types)):
+                try:
+                    message = decoder.decode(types[rec.topic], rec.data)
+                except ValueError:
+                    bad[rec.topic] = bad.get(rec.topic, 0) + 1
+                    continue
+                yield DecodedMessage(rec.topic, types[rec.topic], message, rec.log_time_ns, rec.publish_time_ns)
+        finally:
+            for name, n in sorted(bad.items()):
+                self._warn(f"{name}: {n} message(s) could not be decoded and were skipped")

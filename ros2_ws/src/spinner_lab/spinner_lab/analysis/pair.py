@@ -1,42 +1,33 @@
-"""Phase analysis of spinner-pair records and its output files, ROS-free.
+"""Phase analysis of spinner-pair records, ROS-free (the maths; files are written by :mod:`.outputs`).
 
-A :class:`PairSeries` is one record of a pair (a session, a simulated trajectory or
-one trial of the authors' data) on a uniform time axis; :func:`analyze_pair` applies
-the conventions of :mod:`spinner_common.phase` (phi = theta_2 - theta_1,
-one-revolution trailing mean, folding into [0, pi/3], classification);
-:func:`write_outputs` writes ``phase.csv``, ``summary.yaml`` and the plots.
-Units: seconds, radians, rad/s.
+A :class:`PairSeries` is one record of a pair (a session, a table or one trial of the
+authors' data) on a uniform time axis; :func:`analyze_pair` applies the conventions of
+:mod:`spinner_common.phase` (phi = theta_2 - theta_1, one-revolution trailing mean,
+folding into [0, pi/3], classification); :func:`tracking_error` compares tracked
+angles with ground truth. Units: seconds, radians, rad/s.
 """
 
 from __future__ import annotations
 
-import logging
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from spinner_common.phase import (
+    DEATH_FRACTION,
     SYMMETRY_PERIOD_RAD,
     BistableSplit,
     PhaseClass,
     classify,
-    fold_phase,
     revolution_window,
     split_bistable,
     trailing_mean,
 )
 
-LOG = logging.getLogger(__name__)
 NOMINAL_FREE_SPEED_RAD_S = 0.19  # paper: isolated spinner at 90 Hz, 1.6 g
-DEATH_FRACTION = 0.1  # a pair is stopped below this fraction of its highest mean speed
-DEATH_WINDOW_S = 5.0  # ... averaged over the last 5 s (15 frames at 3 fps)
-PHASE_CSV_COLUMNS = (
-    "trial", "t_s", "theta_1_rad", "theta_2_rad", "omega_1_rad_s", "omega_2_rad_s",
-    "phi_rad", "phi_smooth_rad", "phi_smooth_folded_rad",
-)
+DEATH_WINDOW_S = 5.0  # a pair is stopped when its mean speed over the last 5 s (15 frames at 3 fps) is low
 
 
 @dataclass
@@ -89,7 +80,8 @@ class PairResult:
     """The analysis of one :class:`PairSeries`.
 
     ``window_samples``: the one-revolution trailing-mean window; ``revolution_speed_rad_s``
-    the speed it stands for; ``mean_speed_rad_s`` NaN when the record has no speeds.
+    the speed it stands for; ``mean_speed_rad_s`` NaN when the record has no speeds;
+    ``free_speed_rad_s`` the spinners' free speed from the run description (None: unknown).
     """
 
     label: str
@@ -102,6 +94,7 @@ class PairResult:
     n_samples: int
     duration_s: float
     phi_smooth_rad: np.ndarray
+    free_speed_rad_s: float | None = None
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -114,6 +107,7 @@ class PairResult:
             "revolution_speed_rad_s": _num(self.revolution_speed_rad_s),
             "n_samples": self.n_samples,
             "duration_s": _num(self.duration_s),
+            "free_speed_rad_s": None if self.free_speed_rad_s is None else _num(self.free_speed_rad_s),
         }
 
 
@@ -154,7 +148,6 @@ def analyze_pair(series: PairSeries, window_samples: int | None = None) -> PairR
         t, series.phi_rad, speeds,
         reference_speed_rad_s=None if has_speeds else speed,
         revolution_speed_rad_s=2.0 * math.pi / (window * series.dt_s),
-        death_fraction=DEATH_FRACTION,
         death_window_s=DEATH_WINDOW_S,
     )
     return PairResult(
@@ -168,6 +161,7 @@ def analyze_pair(series: PairSeries, window_samples: int | None = None) -> PairR
         n_samples=t.size,
         duration_s=float(t[-1] - t[0]),
         phi_smooth_rad=trailing_mean(series.phi_rad, window),
+        free_speed_rad_s=series.free_speed_rad_s,
     )
 
 
@@ -220,7 +214,7 @@ def tracking_error(t_s: np.ndarray, theta_rad: np.ndarray, truth_rad: np.ndarray
 
 @dataclass(frozen=True)
 class AnalysisResult:
-    """What :func:`spinner_lab.session_analysis.analyze_session` found and wrote.
+    """What :func:`spinner_lab.analysis.analyze.analyze_session` found and wrote.
 
     ``pairs``: one result per record (one for a session or a simulated trajectory, one
     per trial of the authors' data); ``bistable``: the two-group split of their mean
@@ -269,64 +263,3 @@ def bistable_split(results: list[PairResult]) -> BistableSplit | None:
     """Two-group split of the locked records' mean phases (None for fewer than two)."""
     phases = [r.mean_phase_rad for r in results if math.isfinite(r.mean_phase_rad)]
     return split_bistable(np.array(phases)) if len(phases) >= 2 else None
-
-
-def write_phase_csv(path: Path, series: list[PairSeries], results: list[PairResult]) -> None:
-    """Long-format CSV (columns PHASE_CSV_COLUMNS, NaN where unknown), full precision."""
-    blocks = []
-    for k, (s, r) in enumerate(zip(series, results, strict=True)):
-        n = s.t_s.size
-        theta = s.theta_rad if s.theta_rad is not None else np.full((n, 2), np.nan)
-        omega = s.omega_rad_s if s.omega_rad_s is not None and s.omega_rad_s.shape[1] == 2 else np.full((n, 2), np.nan)
-        blocks.append(np.column_stack([
-            np.full(n, k), s.t_s, theta, omega, s.phi_rad, r.phi_smooth_rad, fold_phase(r.phi_smooth_rad),
-        ]))
-    table = np.vstack(blocks)
-    fmt = ["%d"] + ["%.17g"] * (len(PHASE_CSV_COLUMNS) - 1)
-    np.savetxt(path, table, delimiter=",", header=",".join(PHASE_CSV_COLUMNS), comments="", fmt=fmt)
-
-
-def write_outputs(
-    out_dir: Path,
-    source: str,
-    kind: str,
-    series: list[PairSeries],
-    results: list[PairResult],
-    *,
-    truth: PairResult | None = None,
-    tracking: TrackingError | None = None,
-    warnings: list[str] | None = None,
-    plots: bool = True,
-) -> AnalysisResult:
-    """Write phase.csv, the plots (unless ``plots`` is False) and summary.yaml into ``out_dir``.
-
-    Returns the result; its warnings are also logged.
-    """
-    if plots:  # matplotlib is imported only when plotting
-        from .analysis_plots import plot_phase_difference, plot_speeds_and_phase, plot_tracking_error
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    files = [out_dir / "phase.csv"]
-    write_phase_csv(files[0], series, results)
-    if plots:
-        files.append(plot_phase_difference(out_dir / "phase_difference.png", series, results))
-    if plots and any(s.omega_rad_s is not None and s.omega_rad_s.shape[1] == 2 for s in series):
-        files.append(plot_speeds_and_phase(out_dir / "speeds_and_phase.png", series, results))
-    if tracking is not None:
-        err_path = out_dir / "tracking_error.csv"
-        np.savetxt(err_path, np.column_stack([tracking.t_s, tracking.error_rad]), delimiter=",",
-                   header="t_s,error_1_rad,error_2_rad", comments="", fmt="%.17g")
-        files.append(err_path)
-        if plots:
-            files.append(plot_tracking_error(out_dir / "tracking_error.png", tracking))
-    all_warnings = list(warnings or [])
-    for s in series:
-        all_warnings.extend(w for w in s.warnings if w not in all_warnings)
-    result = AnalysisResult(
-        source=source, kind=kind, pairs=tuple(results), bistable=bistable_split(results),
-        truth=truth, tracking=tracking, files=(*files, out_dir / "summary.yaml"), warnings=tuple(all_warnings),
-    )
-    (out_dir / "summary.yaml").write_text(yaml.safe_dump(result.summary(), sort_keys=False))
-    for w in all_warnings:
-        LOG.warning("%s", w)
-    return result

@@ -1,14 +1,14 @@
 """PNG plots of a pair analysis in the style of the paper's Fig. 2 and Fig. 6 (matplotlib, Agg).
 
 Time in seconds, angles in radians, speeds in rad/s. Raw series are drawn faintly,
-one-revolution trailing means opaquely, as in the paper.
+one-revolution trailing means opaquely, as in the paper. Only :mod:`.outputs` imports
+this module: the maths never needs matplotlib.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -17,8 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from spinner_common.phase import ANTI_PHASE_RAD, fold_phase, trailing_mean
 
-if TYPE_CHECKING:
-    from .pair_analysis import PairResult, PairSeries, TrackingError
+from .pair import PairResult, PairSeries, TrackingError
 
 _FAINT = 0.3
 DPI = 90

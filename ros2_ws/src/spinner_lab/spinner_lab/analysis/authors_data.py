@@ -1,26 +1,26 @@
-"""The authors' experimental data (harrislab-brown/SyncSpinners, DataCollection), ROS-free.
+"""Reading the authors' experimental data (harrislab-brown/SyncSpinners, DataCollection), ROS-free.
 
 Format (see ``data/syncspinners/README.md``): CSV, first row a column index
 ``0..N-1``, each further row one trial sampled at 3 fps; radians and rad/s. A
 project copy ships in ``spinner_lab/data/syncspinners`` (:func:`bundled_data_dir`).
 The ``*_smooth`` series are one-revolution trailing means of the ``*_raw`` ones with
 a per-trial window the files do not state; :func:`fit_trailing_window` recovers it.
+The data sets load as :class:`~.pair.PairSeries` (with their fitted windows);
+:mod:`.analyze` analyses them.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
-import yaml
-from spinner_common.phase import ANTI_PHASE_RAD, split_bistable
+from spinner_common.phase import EXPERIMENT_FRAME_RATE_HZ, locked_mode, split_bistable
 
-from .pair_analysis import AnalysisResult, PairResult, PairSeries, analyze_pair, write_outputs
+from .pair import PairSeries
 
-FPS = 3.0  # frames per second of the authors' recordings
+FPS = EXPERIMENT_FRAME_RATE_HZ  # frames per second of the authors' recordings
 BISTABILITY = ("Bistability/bistability_timetraj_raw.csv", "Bistability/bistability_timetraj_smooth.csv")
 NON_IDENTICAL = ("phaselock", "phasedrift")
 AMPLITUDE_DEATH = ("AmplitudeDeath/phases_amp_death.csv", "AmplitudeDeath/angvels_amp_death.csv")
@@ -164,12 +164,6 @@ class SweepPoint:
     regime: str
 
 
-def _locked_mode(mean_phase_rad: float, tolerance_rad: float = math.pi / 12) -> str:
-    if mean_phase_rad <= tolerance_rad:
-        return "in-phase"
-    return "anti-phase" if mean_phase_rad >= ANTI_PHASE_RAD - tolerance_rad else "intermediate"
-
-
 def read_sweep(path: str | Path) -> tuple[str, list[SweepPoint]]:
     """A sweep table (header ``mean phase angle,standard deviation,<variable>``): variable name and points."""
     path = Path(path)
@@ -189,18 +183,23 @@ def read_sweep(path: str | Path) -> tuple[str, list[SweepPoint]]:
         if split.bistable:
             regime = "bistable"
         else:
-            modes = {_locked_mode(m) for m in means}
+            modes = {locked_mode(m) for m in means}
             regime = modes.pop() if len(modes) == 1 else "mixed"
         points.append(SweepPoint(float(value), means, tuple(float(x) for x in rows[:, 1]), regime))
     return header[2], points
 
 
-def _analyze(series: list[PairSeries], windows: list[int | None]) -> list[PairResult]:
-    return [analyze_pair(s, w) for s, w in zip(series, windows, strict=True)]
+@dataclass(frozen=True)
+class AuthorsDataSet:
+    """One data set of the authors' data: its records, their fitted windows (None: not known), its source."""
+
+    series: list[PairSeries]
+    windows: list[int | None]
+    source: Path
 
 
-def analyze_authors_csv(path: str | Path, out_dir: str | Path, plots: bool = True) -> AnalysisResult:
-    """Analyse one authors' phase file (each row a trial) into ``out_dir``.
+def load_authors_csv(path: str | Path) -> AuthorsDataSet:
+    """One authors' phase file (each row a trial), with its companions.
 
     Companions next to it are used: ``*_smooth.csv`` (fitted windows), the speed files
     of a non-identical pair, the speeds of the amplitude-death trials.
@@ -213,61 +212,37 @@ def analyze_authors_csv(path: str | Path, out_dir: str | Path, plots: bool = Tru
     for name in NON_IDENTICAL:
         if path.name == f"{name}_phase_raw.csv" and (path.parent / f"{name}_ang1_raw.csv").exists():
             pair, window = load_non_identical(path.parent.parent, name)
-            return write_outputs(Path(out_dir), str(path), "authors-csv", [pair], _analyze([pair], [window]),
-                                 plots=plots)
+            return AuthorsDataSet([pair], [window], path)
     if path.name == Path(AMPLITUDE_DEATH[0]).name and (path.parent / Path(AMPLITUDE_DEATH[1]).name).exists():
         series = load_amplitude_death(path.parent.parent)
-        windows: list[int | None] = [None] * len(series)
-    else:
-        smooth = None
-        if path.name.endswith("_raw.csv"):
-            smooth = path.with_name(path.name[: -len("_raw.csv")] + "_smooth.csv")
-        series, windows = _phase_only(path, smooth)
-    return write_outputs(Path(out_dir), str(path), "authors-csv", series, _analyze(series, windows), plots=plots)
+        return AuthorsDataSet(series, [None] * len(series), path)
+    smooth = path.with_name(path.name[: -len("_raw.csv")] + "_smooth.csv") if path.name.endswith("_raw.csv") else None
+    return AuthorsDataSet(*_phase_only(path, smooth), path)
 
 
-def analyze_authors_data(data_dir: str | Path, out_dir: str | Path, plots: bool = True) -> dict[str, AnalysisResult]:
-    """Every time-series data set of the DataCollection, each into ``out_dir/<name>``.
+def load_authors_data(data_dir: str | Path) -> dict[str, AuthorsDataSet]:
+    """Every time-series data set of the DataCollection whose files exist.
 
-    Names: ``bistability``, ``phaselock``, ``phasedrift``, ``amplitude_death`` (those
-    whose files exist); ``out_dir/summary.yaml`` lists each data set's outcome and the
-    regime of every point of the distance and frequency sweeps (:func:`read_sweep`).
+    Names: ``bistability``, ``phaselock``, ``phasedrift``, ``amplitude_death``.
     """
-    data_dir, out_dir = Path(data_dir), Path(out_dir)
+    data_dir = Path(data_dir)
     if not data_dir.is_dir():
         raise ValueError(f"{data_dir}: not a directory of the authors' data")
-    out: dict[str, AnalysisResult] = {}
+    out: dict[str, AuthorsDataSet] = {}
     if (data_dir / BISTABILITY[0]).exists():
-        series, windows = load_bistability(data_dir)
-        out["bistability"] = write_outputs(out_dir / "bistability", str(data_dir / BISTABILITY[0]), "authors-data",
-                                           series, _analyze(series, windows), plots=plots)
+        out["bistability"] = AuthorsDataSet(*load_bistability(data_dir), data_dir / BISTABILITY[0])
     for name in NON_IDENTICAL:
         if (data_dir / "NonIdenticalTrials" / f"{name}_phase_raw.csv").exists():
             pair, window = load_non_identical(data_dir, name)
-            out[name] = write_outputs(out_dir / name, str(data_dir / "NonIdenticalTrials"), "authors-data",
-                                      [pair], _analyze([pair], [window]), plots=plots)
+            out[name] = AuthorsDataSet([pair], [window], data_dir / "NonIdenticalTrials")
     if (data_dir / AMPLITUDE_DEATH[0]).exists():
         series = load_amplitude_death(data_dir)
-        out["amplitude_death"] = write_outputs(out_dir / "amplitude_death", str(data_dir / AMPLITUDE_DEATH[0]),
-                                               "authors-data", series, _analyze(series, [None] * len(series)),
-                                               plots=plots)
+        out["amplitude_death"] = AuthorsDataSet(series, [None] * len(series), data_dir / AMPLITUDE_DEATH[0])
     if not out:
-        raise ValueError(f"{data_dir}: none of the authors' time-series files found "
-                         f"(expected e.g. {BISTABILITY[0]})")
-    summary = {name: {"mode": r.mode, "records": len(r.pairs),
-                      "modes": sorted({p.mode for p in r.pairs}),
-                      "drift_rate_rad_s": [p.drift_rate_rad_s for p in r.pairs] if name == "phasedrift" else None,
-                      "bistable_means_rad": None if r.bistable is None
-                      else [r.bistable.low_mean_rad, r.bistable.high_mean_rad]}
-               for name, r in out.items()}
-    summary = {k: {kk: vv for kk, vv in v.items() if vv is not None} for k, v in summary.items()}
-    doc = {"source": str(data_dir), "data_sets": summary}
-    for name, rel in SWEEPS.items():
-        if (data_dir / rel).exists():
-            variable, points = read_sweep(data_dir / rel)
-            doc[name] = {"variable": variable,
-                         "points": [{"value": p.value, "regime": p.regime, "mean_phases_rad": list(p.mean_phases_rad)}
-                                    for p in points]}
-    (out_dir / "summary.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+        raise ValueError(f"{data_dir}: none of the authors' time-series files found (expected e.g. {BISTABILITY[0]})")
     return out
 
+
+def is_authors_data_dir(path: Path) -> bool:
+    """True for the authors' DataCollection directory (it holds ``Bistability/``)."""
+    return path.is_dir() and (path / "Bistability").is_dir()

@@ -1,0 +1,133 @@
+"""A recorded session as pair series, ROS-free: tracked states, ground truth, free speed.
+
+Input: a session directory of ``spinner-lab run`` (``run.yaml``, ``bag/``), a bag
+directory or a bare ``.mcap``. Topic ``spinners/state`` (SpinnerStateArray) is read
+decoded by :meth:`spinner_lab.session.SessionReader.decoded_messages` (the definitions
+stored in the file), and, when present, ``sim/ground_truth`` (for the tracker-vs-truth
+error at identical header stamps). The spinners' free speed comes from the run
+description in ``run.yaml``. Damage gives what is readable, with warnings; unusable
+input raises ValueError naming the file and the problem.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from ..run_config import from_dict
+from ..session import SessionReader
+from .pair import PairSeries, TrackingError
+from .states import StateSample, pair_from_states, truth_error
+
+STATE_TOPIC = "spinners/state"
+TRUTH_TOPIC = "sim/ground_truth"
+STATE_TYPE = "spinner_interfaces/msg/SpinnerStateArray"
+RUN_DESCRIPTION_FILENAME = "run.yaml"
+
+
+@dataclass
+class SessionRecord:
+    """A session's tracked pair, its ground-truth pair and tracking error (when recorded), and warnings."""
+
+    tracked: PairSeries
+    truth: PairSeries | None = None
+    tracking: TrackingError | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+def locate_recording(path: Path) -> tuple[Path, Path | None]:
+    """The bag (directory or .mcap) of a session path, and its run.yaml if there is one."""
+    if path.is_file():
+        if path.suffix != ".mcap":
+            raise ValueError(f"{path}: not a session (expected a session or bag directory, or a .mcap file)")
+        return path, None
+    if (path / "bag").is_dir():
+        run_yaml = path / RUN_DESCRIPTION_FILENAME
+        return path / "bag", run_yaml if run_yaml.is_file() else None
+    if any(path.glob("*.mcap")) or (path / "metadata.yaml").exists():
+        run_yaml = path.parent / RUN_DESCRIPTION_FILENAME
+        return path, run_yaml if run_yaml.is_file() else None
+    raise ValueError(f"{path}: no recording here (expected run.yaml + bag/, a bag directory with metadata.yaml "
+                     f"and .mcap files, or a .mcap file)")
+
+
+def run_free_speed(run_yaml: Path | None, warnings: list[str]) -> float | None:
+    """Mean |free speed| (rad/s) of the spinners of the run description in ``run_yaml``; None if unknown.
+
+    ``spinner-lab run`` writes the description under ``run:`` (beside the software
+    version); a bare run description is read as well. It is read by the run's own
+    parser (:func:`spinner_lab.run_config.from_dict`), so a spinner without a free
+    speed has the default the run used. Unreadable: a warning, and None.
+    """
+    if run_yaml is None:
+        return None
+    try:
+        doc = yaml.safe_load(run_yaml.read_text(encoding="utf-8"))
+        description = doc["run"] if isinstance(doc, dict) and isinstance(doc.get("run"), dict) else doc
+        spinners = from_dict(description or {}).spinners
+    except (OSError, yaml.YAMLError, ValueError, TypeError, AttributeError) as exc:
+        warnings.append(f"{run_yaml}: no usable run description ({exc}); free speed unknown")
+        return None
+    return float(np.mean([abs(s.free_speed_rad_s) for s in spinners]))
+
+
+def _find_topic(topics: dict, suffix: str) -> str | None:
+    names = [n for n, t in topics.items() if n.rstrip("/").endswith(suffix) and t.type == STATE_TYPE]
+    return min(names, key=len) if names else None
+
+
+def state_sample(msg: Any) -> StateSample:
+    """A decoded SpinnerStateArray as a sample (header stamp, per-id state and design)."""
+    stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    return StateSample(
+        stamp,
+        {int(s.id): (float(s.theta_rad), float(s.omega_rad_s), int(s.status), bool(s.unwrap_reset))
+         for s in msg.spinners},
+        {int(s.id): str(s.design) for s in msg.spinners},
+    )
+
+
+def read_session_states(path: str | Path) -> tuple[list[StateSample], list[StateSample], Path | None, list[str]]:
+    """Decoded ``spinners/state`` and ``sim/ground_truth`` samples, run.yaml path, warnings."""
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"{path}: no such session directory or file")
+    bag, run_yaml = locate_recording(path)
+    warnings: list[str] = []
+    try:
+        reader = SessionReader(bag, on_warning=warnings.append)
+        topics = reader.topics()
+    except (FileNotFoundError, OSError, ValueError) as exc:
+        raise ValueError(f"{bag}: unreadable session: {exc}") from None
+    state_topic = _find_topic(topics, STATE_TOPIC)
+    if state_topic is None:
+        found = ", ".join(f"{n} ({t.type})" for n, t in sorted(topics.items())) or "no topics"
+        raise ValueError(f"{bag}: no {STATE_TOPIC} topic of type {STATE_TYPE} (found: {found})")
+    truth_topic = _find_topic(topics, TRUTH_TOPIC)
+    samples: dict[str, list[StateSample]] = {state_topic: [], **({truth_topic: []} if truth_topic else {})}
+    messages = reader.decoded_messages(set(samples))  # ValueError: no usable definition stored
+    try:
+        for m in messages:
+            samples[m.topic].append(state_sample(m.message))
+    except (OSError, ValueError, EOFError) as exc:
+        warnings.append(f"{bag}: reading stopped early: {exc}")
+    return samples[state_topic], samples.get(truth_topic, []), run_yaml, warnings
+
+
+def load_session(path: str | Path, pair: tuple[int, int] | None = None) -> SessionRecord:
+    """A session's tracked pair (``pair`` ids, default the two seen most), its ground truth and tracking error."""
+    states, truth, run_yaml, warnings = read_session_states(path)
+    free = run_free_speed(run_yaml, warnings)
+    tracked, stamps, ids = pair_from_states(states, free, STATE_TOPIC, warnings, pair)
+    record = SessionRecord(tracked, warnings=warnings)
+    if truth:
+        try:
+            record.truth = pair_from_states(truth, free, TRUTH_TOPIC, warnings, ids)[0]
+        except ValueError as exc:
+            warnings.append(f"{TRUTH_TOPIC}: not analysed: {exc}")
+        record.tracking = truth_error(tracked, stamps, truth, ids, TRUTH_TOPIC, warnings)
+    return record

@@ -6,7 +6,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={PACKAGE: ["data/*.yaml", "data/syncspinners/LICENSE", "data/syncspinners/*.md",
+    package_data={PACKAGE: ["data/*.yaml", "data/plans/*.yaml", "data/syncspinners/LICENSE", "data/syncspinners/*.md",
                             "data/syncspinners/*/*.csv"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -32,6 +32,7 @@ setup(
             "replay = spinner_lab.session_cli:ReplayVerb",
             "info = spinner_lab.session_cli:InfoVerb",
             "recover = spinner_lab.session_cli:RecoverVerb",
+            "plan = spinner_lab.plans.plan_cli:PlanVerb",
         ],
     },
 )

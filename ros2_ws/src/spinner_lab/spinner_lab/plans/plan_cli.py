@@ -1,0 +1,196 @@
+"""``spinner-lab plan PLAN.yaml [--out DIR] [--resume DIR]``: run an experiment plan, print its directory last.
+
+The plan is validated whole before anything starts (every problem at once, exit 2). The
+plan's graph is started once, like a run (``run_nodes.process_specs`` + ``Supervisor``, in
+``DIR/attempt_<n>``, recorded), with the shaker waiting for the plan's set points; then a
+bluesky RunEngine drives it step by step (``plan_steps``) through ophyd-async devices
+(``devices``). ``DIR`` holds ``plan.yaml``, ``results.csv`` (one row per finished step),
+``events.jsonl`` (every bluesky document) and the attempts' sessions (each with its recording,
+which has the ``plan/events`` topic marking every step). ``--resume DIR`` starts a new attempt
+and skips the steps ``results.csv`` already holds. Exit 0 when every step is done, 1 when the
+plan stopped early (Ctrl-C, SIGTERM, a node died, a suspender's limit, a step failed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import dataclasses
+import signal
+import sys
+import threading
+import time
+from datetime import datetime
+from pathlib import Path
+
+import yaml
+from spinner_common.params import ConfigError
+from spinner_common.verbs import CliError, Verb
+
+from spinner_lab.plans import plan_file
+from spinner_lab.plans.outputs import EventStream, Progress, ResultsTable, finished_labels, live_table
+from spinner_lab.plans.plan_file import PlanConfig
+from spinner_lab.run_cli import DRAIN_S, _write_session_description
+from spinner_lab.run_nodes import process_specs, resolve_executables
+from spinner_lab.supervisor import Supervisor
+
+START_TIMEOUT_S = 60.0
+"""Wall seconds the graph has to show a shaker state and a pair state."""
+
+
+def default_plan_dir(cfg: PlanConfig) -> Path:
+    """``plans/<YYYYmmdd-HHMMSS>_<name>`` under the current directory."""
+    return Path("plans") / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}_{cfg.name}"
+
+
+def next_attempt(plan_dir: Path) -> Path:
+    """``plan_dir/attempt_<n>`` for the first n not used yet."""
+    n = 1
+    while (plan_dir / f"attempt_{n}").exists():
+        n += 1
+    return plan_dir / f"attempt_{n}"
+
+
+class PlanRunner:
+    """Starts the graph, runs the plan on a RunEngine, stops everything; stop reasons are collected."""
+
+    def __init__(self, cfg: PlanConfig, plan_dir: Path) -> None:
+        self.cfg = cfg
+        self.plan_dir = plan_dir
+        self.stop_reasons: list[str] = []
+        self.RE = None
+
+    def request_stop(self, reason: str) -> None:
+        """Stop the plan as soon as possible (thread- and signal-safe)."""
+        self.stop_reasons.append(reason)
+        if self.RE is not None and self.RE.state == "running":
+            self.RE.request_pause(defer=False)
+
+    def _watch(self, supervisor: Supervisor, stop: threading.Event) -> None:
+        while not stop.wait(0.5):
+            dead = supervisor.exited()
+            if dead:
+                d = dead[0]
+                self.request_stop(f"node '{d.name}' exited with code {d.returncode}:\n{d.log_tail}")
+                return
+
+    def run(self) -> int:
+        """Run the plan; 0 when every step is done."""
+        from bluesky import RunEngine
+        from bluesky.run_engine import call_in_bluesky_event_loop
+
+        from spinner_lab.plans import devices as D
+        from spinner_lab.plans.plan_steps import PlanDevices, plan
+        from spinner_lab.plans.ros_link import RosLink
+        from spinner_lab.plans.suspenders import install_suspenders
+
+        cfg = self.cfg
+        done = finished_labels(self.plan_dir / "results.csv")
+        session = next_attempt(self.plan_dir)
+        session.mkdir(parents=True)
+        run = dataclasses.replace(cfg.run, shaker_params={**cfg.run.shaker_params, "autostart": False})
+        _write_session_description(session, run)
+        supervisor = Supervisor(session / "logs")
+        old = {s: signal.signal(s, lambda signum, _f: self.request_stop(f"stopped by {signal.Signals(signum).name}"))
+               for s in (signal.SIGINT, signal.SIGTERM)}
+        watch_stop = threading.Event()
+        link = events = progress = None
+        status = 1
+        try:
+            for spec in process_specs(run, session):
+                supervisor.start(spec)
+            threading.Thread(target=self._watch, args=(supervisor, watch_stop), daemon=True).start()
+            link = RosLink()
+            deadline = time.monotonic() + START_TIMEOUT_S
+            while (link.shaker() is None or link.now_s() is None) and not self.stop_reasons:
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"the graph showed no shaker and pair state within {START_TIMEOUT_S:.0f} s")
+                time.sleep(0.1)
+            if self.stop_reasons:
+                raise RuntimeError(self.stop_reasons[0])
+            self.RE = RE = RunEngine({}, context_managers=[])
+            dev = PlanDevices(link=link, shaker=D.Shaker(link), pair=D.Pair(link), readout=D.StepResultReadout(),
+                              sim_reset=D.SimReset(link) if cfg.sim else None,
+                              operator=None if cfg.sim else D.OperatorPrompt())
+            devs = [d for d in (dev.shaker, dev.pair, dev.readout, dev.sim_reset, dev.operator) if d is not None]
+            for d in devs:
+                call_in_bluesky_event_loop(d.connect())
+            pump_stop = asyncio.Event()
+            asyncio.run_coroutine_threadsafe(D.pump([dev.shaker, dev.pair], pump_stop), RE.loop)
+            events = EventStream(self.plan_dir / "events.jsonl")
+            RE.subscribe(events)
+            RE.subscribe(ResultsTable(self.plan_dir / "results.csv"))
+            RE.subscribe(live_table())
+            install_suspenders(RE, link, cfg.suspenders, self.request_stop)
+            progress = Progress(len(cfg.steps), len(done), cfg.name)
+            from bluesky.utils import RunEngineInterrupted
+
+            try:
+                RE(plan(cfg, dev, done, progress))
+                status = 0 if finished_labels(self.plan_dir / "results.csv") >= {s["label"] for s in cfg.steps} else 1
+            except RunEngineInterrupted:
+                RE.abort(self.stop_reasons[0] if self.stop_reasons else "interrupted")
+            RE.loop.call_soon_threadsafe(pump_stop.set)
+        except Exception as exc:  # a failed step, service or start-up: the plan stops, what is done stays
+            self.stop_reasons.append(f"{type(exc).__name__}: {exc}")
+        finally:
+            if progress is not None:
+                progress.close()
+            watch_stop.set()
+            if link is not None:
+                try:
+                    link.stop_shaker(timeout_s=5.0)
+                except (TimeoutError, RuntimeError):
+                    pass
+                link.close()
+            supervisor.stop_all(drain_s=DRAIN_S)
+            if events is not None:
+                events.close()
+            for s, handler in old.items():
+                signal.signal(s, handler)
+        if self.stop_reasons:
+            print(f"spinner-lab plan: stopped: {self.stop_reasons[0]}", file=sys.stderr)
+            status = 1
+        return status
+
+
+class PlanVerb(Verb):
+    help = "Run an experiment plan (steps of set drive, settle, hold, result) on the rig or the simulated rig."
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("plan", nargs="?", type=Path,
+                            help="plan YAML (a shipped plan by name, e.g. fig3b.yaml); optional with --resume")
+        parser.add_argument("--out", type=Path, help="plan directory (default: plans/<time>_<name>)")
+        parser.add_argument("--resume", type=Path, metavar="DIR",
+                            help="continue the plan in DIR: skip its finished steps")
+
+    def main(self, args: argparse.Namespace) -> int:
+        if args.resume is not None and args.out is not None:
+            raise CliError("give --out or --resume, not both")
+        try:
+            if args.resume is not None:
+                stored = args.resume / "plan.yaml"
+                if not stored.is_file():
+                    raise CliError(f"--resume {args.resume}: not a plan directory (no plan.yaml)")
+                cfg = plan_file.load(stored)
+                if args.plan is not None and plan_file.load(args.plan).raw != cfg.raw:
+                    raise CliError(f"{args.plan} differs from the plan in {args.resume}; resume runs the stored one")
+                plan_dir = args.resume
+            else:
+                if args.plan is None:
+                    raise CliError("give a plan file (or --resume DIR)")
+                cfg = plan_file.load(args.plan)
+                plan_dir = args.out or default_plan_dir(cfg)
+                if plan_dir.exists() and any(plan_dir.iterdir()):
+                    raise CliError(f"plan directory {plan_dir} exists and is not empty (resume it with --resume)")
+            resolve_executables(cfg.run)
+        except ConfigError as exc:
+            raise CliError("the plan is invalid:\n" + str(exc)) from None
+        except (ValueError, FileNotFoundError) as exc:
+            raise CliError(str(exc)) from None
+        plan_dir.mkdir(parents=True, exist_ok=True)
+        if args.resume is None:
+            (plan_dir / "plan.yaml").write_text(yaml.safe_dump(cfg.raw, sort_keys=False))
+        status = PlanRunner(cfg, plan_dir).run()
+        print(plan_dir)
+        return status

@@ -1,0 +1,178 @@
+"""The plan file: a run description (the graph a plan starts once) plus the steps to drive it through.
+
+Layout (see ``data/plans/fig3b.yaml``)::
+
+    name: fig3b
+    run: {...}          # a run description (spinner-lab run's layout); its duration_s is unused
+    defaults: {...}     # step keys every step takes unless it gives its own
+    steps: [{...}, ...] # one mapping of step keys per step
+
+Step keys are :data:`STEP_PARAMS`; a step's peak acceleration is ``gamma_g`` or, from the peak
+displacement ``displacement_mm`` = a, gamma = a (2 pi f)^2 / g. Times are run time: simulated
+seconds in sim mode, wall seconds on hardware. Every problem is reported at once
+(:class:`~spinner_common.params.ConfigError`), before anything starts.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+import yaml
+from spinner_common.params import ConfigError, ParamSpec, section_values
+
+from spinner_lab import run_config
+from spinner_lab.run_config import RunConfig
+
+G_MM_S2 = 9806.65
+"""Standard gravity, mm/s^2 (gamma_g is in units of g)."""
+
+STEP_PARAMS = (
+    ParamSpec("label", "", "a name for the step (in the results table)"),
+    ParamSpec("frequency_hz", 90.0, "drive frequency, Hz", 1.0, 1000.0),
+    ParamSpec("gamma_g", 1.6, "peak bath acceleration, g (or give displacement_mm)", 0.0, 10.0),
+    ParamSpec("displacement_mm", 0.049, "peak bath displacement a = gamma / omega^2, mm (gamma follows f^2)",
+              1e-6, 10.0),
+    ParamSpec("ramp_time_s", 0.0, "ramp time to the step's drive, s (0: the shaker's configured rate)", 0.0, 3600.0),
+    ParamSpec("initial_phase_rad", 0.0, "simulation: start the step from theta = (0, this) via sim/reset",
+              -100.0, 100.0),
+    ParamSpec("settle_tolerance_rad", 0.02, "settled when the one-revolution mean phase varies less than this "
+              "over a revolution, rad", 1e-6, 3.2),
+    ParamSpec("settle_timeout_s", 3600.0, "give up settling after this long (run time), s; the step goes on", 1.0,
+              1e6),
+    ParamSpec("hold_revolutions", 6.0, "revolutions held (and analysed) once settled", 0.1, 1e4),
+    ParamSpec("hold_timeout_s", 7200.0, "longest hold (run time), s (a stopped pair never completes its revolutions)",
+              1.0, 1e6),
+    ParamSpec("operator_prompt", "", "ask the operator this before the step and wait for the answer"),
+)
+"""Every key a step (or ``defaults``) may hold."""
+
+TOP_LEVEL_KEYS = ("name", "run", "defaults", "steps", "suspenders")
+
+SUSPENDER_PARAMS = (
+    ParamSpec("shaker_fault", True, "suspend while the shaker is in FAULT (resume when cleared)"),
+    ParamSpec("spinner_lost", True, "suspend while a spinner is LOST"),
+    ParamSpec("resume_after_s", 2.0, "wall seconds a cleared condition must stay clear before resuming", 0.0, 600.0),
+    ParamSpec("abort_after_s", 300.0, "abort the plan when suspended for longer than this, wall s", 1.0, 1e6),
+)
+"""The ``suspenders`` section: when the plan waits instead of measuring."""
+
+
+def plans_dir() -> Path:
+    """The shipped plans (``spinner_lab/data/plans``)."""
+    return Path(str(files("spinner_lab") / "data" / "plans"))
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """A validated plan: its name, the run it starts, its steps (every key filled in), its suspenders."""
+
+    name: str
+    run: RunConfig
+    steps: tuple[dict[str, Any], ...]
+    suspenders: dict[str, Any]
+    raw: dict[str, Any]
+
+    @property
+    def sim(self) -> bool:
+        """Whether the plan drives the simulated rig."""
+        return self.run.mode == "sim"
+
+
+def gamma_from_displacement_g(displacement_mm: float, frequency_hz: float) -> float:
+    """Peak acceleration (g) of a sinusoidal displacement of amplitude ``displacement_mm`` at ``frequency_hz``."""
+    return displacement_mm * (2.0 * math.pi * frequency_hz) ** 2 / G_MM_S2
+
+
+def _step(index: int, defaults: dict[str, Any], raw: Any, problems: list[str]) -> dict[str, Any]:
+    where = f"steps[{index}]"
+    given, found = section_values(where, raw, STEP_PARAMS)
+    problems += found
+    merged = {**defaults, **given}
+    if "gamma_g" in given and "displacement_mm" in given:
+        problems.append(f"{where}: give gamma_g or displacement_mm, not both")
+    if "gamma_g" in given:
+        merged.pop("displacement_mm", None)
+    elif "displacement_mm" in given:
+        merged.pop("gamma_g", None)
+    step = {s.name: merged.get(s.name, s.default) for s in STEP_PARAMS}
+    if "gamma_g" not in merged and "displacement_mm" in merged:
+        step["gamma_g"] = gamma_from_displacement_g(merged["displacement_mm"], step["frequency_hz"])
+    elif "gamma_g" not in merged:
+        problems.append(f"{where}: no drive amplitude (give gamma_g or displacement_mm here or in defaults)")
+    if "displacement_mm" not in merged:
+        step["displacement_mm"] = step["gamma_g"] * G_MM_S2 / (2.0 * math.pi * step["frequency_hz"]) ** 2
+    step["reset_phase"] = "initial_phase_rad" in merged
+    step["label"] = step["label"] or f"step{index + 1}"
+    return step
+
+
+def from_dict(raw: Any) -> PlanConfig:
+    """Validate a parsed plan; ConfigError with every problem found, one line each."""
+    if not isinstance(raw, Mapping):
+        raise ConfigError([f"a plan must be a mapping, got {type(raw).__name__}"])
+    problems = [f"{k}: unknown key (known: {', '.join(TOP_LEVEL_KEYS)})" for k in raw if k not in TOP_LEVEL_KEYS]
+    name = raw.get("name", "plan")
+    if not (isinstance(name, str) and name and all(c.isalnum() or c in "-_." for c in name)):
+        problems.append(f"name must be a non-empty word of letters, digits, '-', '_', '.', got {name!r}")
+        name = "plan"
+    run_raw = raw.get("run")
+    run: RunConfig | None = None
+    if not isinstance(run_raw, Mapping):
+        problems.append("run: missing or not a mapping (a run description: mode, drive, spinners, sim, ...)")
+    else:
+        try:
+            run = run_config.from_dict({**run_raw, "name": run_raw.get("name", name)})
+        except ConfigError as exc:
+            problems += [f"run.{p}" for p in exc.problems]
+    defaults, found = section_values("defaults", raw.get("defaults"), STEP_PARAMS)
+    problems += found
+    if "gamma_g" in defaults and "displacement_mm" in defaults:
+        problems.append("defaults: give gamma_g or displacement_mm, not both")
+    suspenders, found = section_values("suspenders", raw.get("suspenders"), SUSPENDER_PARAMS)
+    problems += found
+    suspenders = {s.name: suspenders.get(s.name, s.default) for s in SUSPENDER_PARAMS}
+    raw_steps = raw.get("steps")
+    steps: list[dict[str, Any]] = []
+    if not isinstance(raw_steps, list) or not raw_steps:
+        problems.append("steps: missing or empty (a list of step mappings)")
+    else:
+        steps = [_step(i, defaults, s, problems) for i, s in enumerate(raw_steps)]
+    labels = [s["label"] for s in steps]
+    problems += [f"steps: label {lab!r} is used twice" for lab in sorted({x for x in labels if labels.count(x) > 1})]
+    if run is not None:
+        problems += _run_problems(run, steps)
+    if problems:
+        raise ConfigError(problems)
+    return PlanConfig(name=name, run=run, steps=tuple(steps), suspenders=suspenders, raw=dict(raw))
+
+
+def _run_problems(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:
+    problems = []
+    if run.mode == "sim" and not run.sim_params.get("follow_shaker", True):
+        problems.append("run.sim.follow_shaker must be true (the plan drives the simulated rig through the shaker)")
+    if len(run.description.get("spinners", [])) != 2:
+        problems.append("run.spinners: a plan measures a pair; give exactly two spinners")
+    ceiling = run.shaker_params.get("ceiling_g")
+    for i, s in enumerate(steps):
+        if ceiling is not None and s.get("gamma_g", 0.0) > ceiling:
+            problems.append(f"steps[{i}]: gamma_g {s['gamma_g']:.3f} g is above the shaker ceiling {ceiling} g")
+    return problems
+
+
+def load(path: Path) -> PlanConfig:
+    """Read and validate a plan file; a bare name is looked up among the shipped plans."""
+    path = Path(path)
+    if not path.exists() and (plans_dir() / path.name).is_file():
+        path = plans_dir() / path.name
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ValueError(f"cannot read plan {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"plan {path} is not valid YAML: {exc}") from None
+    return from_dict(raw or {})

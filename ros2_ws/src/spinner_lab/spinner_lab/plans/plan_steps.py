@@ -88,7 +88,7 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
         progress("holding", {"index": index, "label": label, "phase_rad": current_phase_rad(hold),
                              "fraction": hold.revolutions() / step["hold_revolutions"]})
         yield from bps.sleep(POLL_S)
-    result = step_result(hold, reference)
+    result = step_result(hold.first_revolutions(step["hold_revolutions"]), reference)
     values = {"index": index, "label": label, "frequency_hz": step["frequency_hz"], "gamma_g": step["gamma_g"],
               "displacement_mm": step["displacement_mm"],
               "initial_phase_rad": step["initial_phase_rad"] if step["reset_phase"] else math.nan,

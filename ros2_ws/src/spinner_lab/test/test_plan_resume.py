@@ -1,0 +1,64 @@
+"""A plan stopped mid-step (SIGTERM) is finished by `--resume DIR`: every step done once, the cut step redone."""
+
+import csv
+import json
+import signal
+import subprocess
+import time
+
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from spinner_lab.plans import plan_file
+
+
+def _rows(path):
+    if not path.is_file():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _marks(bag_dir):
+    out = []
+    for mcap_file in sorted(bag_dir.glob("*.mcap")):
+        with open(mcap_file, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            out += [json.loads(m.data) for *_, m in reader.iter_decoded_messages(topics=["/plan/events"])]
+    return out
+
+
+def test_resume_after_a_kill_mid_step_finishes_every_step_once(tmp_path):
+    raw = yaml.safe_load((plan_file.plans_dir() / "fig3b.yaml").read_text())
+    raw["steps"] = [{"frequency_hz": 100.0}, {"frequency_hz": 95.0}, {"frequency_hz": 90.0}]
+    raw["defaults"]["hold_revolutions"] = 2
+    path = tmp_path / "plan.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "p"
+    results = out / "results.csv"
+    proc = subprocess.Popen(["spinner-lab", "plan", str(path), "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 240
+        while len(_rows(results)) < 1 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        assert len(_rows(results)) == 1, "the first step did not finish"
+        time.sleep(1.0)  # into the second step
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1, stderr[-2000:]
+    assert "stopped by SIGTERM" in stderr and stdout.strip().splitlines()[-1] == str(out)
+    assert [r["label"] for r in _rows(results)] == ["step1"]  # cut in the middle of step2
+    first = [(m["event"], m.get("label")) for m in _marks(out / "attempt_1" / "bag")]
+    assert ("step_start", "step2") in first and ("step_end", "step2") not in first
+
+    done = subprocess.run(["spinner-lab", "plan", "--resume", str(out)], capture_output=True, text=True, timeout=400)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert [r["label"] for r in _rows(results)] == ["step1", "step2", "step3"]
+    second = [(m["event"], m.get("label")) for m in _marks(out / "attempt_2" / "bag")]
+    assert [x for x in second if x[0] == "step_end"] == [("step_end", "step2"), ("step_end", "step3")]
+    assert ("step_start", "step1") not in second

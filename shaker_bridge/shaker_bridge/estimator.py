@@ -133,8 +133,7 @@ def fit_harmonics(
         sub = abs(complex(k[2 * N_HARMONICS + 1], -k[2 * N_HARMONICS + 2]))
         noise_var = float(resid[:, c] @ resid[:, c]) / dof
         sig_pow = amps[0] ** 2 / 2.0
-        snr_db = 10.0 * math.log10(sig_pow / noise_var) if noise_var > 0 else math.inf
-        snr_db = snr_db if sig_pow > 0 else -math.inf
+        snr_db = -math.inf if sig_pow <= 0 else 10.0 * math.log10(sig_pow / noise_var) if noise_var > 0 else math.inf
         thd = math.sqrt(sum(h * h for h in amps[1:])) / amps[0] if amps[0] > 0 else math.inf
         peak = float(np.max(np.abs(x[c, n - tail:] - k[0])))
         out.append(

@@ -94,7 +94,7 @@ class PlanRunner:
         old = {s: signal.signal(s, lambda signum, _f: self.request_stop(f"stopped by {signal.Signals(signum).name}"))
                for s in (signal.SIGINT, signal.SIGTERM)}
         watch_stop = threading.Event()
-        link = events = progress = None
+        link = events = progress = pumping = None
         status = 1
         try:
             for spec in process_specs(run, session):
@@ -116,7 +116,7 @@ class PlanRunner:
             for d in devs:
                 call_in_bluesky_event_loop(d.connect())
             pump_stop = asyncio.Event()
-            asyncio.run_coroutine_threadsafe(D.pump([dev.shaker, dev.pair], pump_stop), RE.loop)
+            pumping = asyncio.run_coroutine_threadsafe(D.pump([dev.shaker, dev.pair], pump_stop), RE.loop)
             events = EventStream(self.plan_dir / "events.jsonl")
             RE.subscribe(events)
             RE.subscribe(ResultsTable(self.plan_dir / "results.csv"))
@@ -130,10 +130,12 @@ class PlanRunner:
                 status = 0 if finished_labels(self.plan_dir / "results.csv") >= {s["label"] for s in cfg.steps} else 1
             except RunEngineInterrupted:
                 RE.abort(self.stop_reasons[0] if self.stop_reasons else "interrupted")
-            RE.loop.call_soon_threadsafe(pump_stop.set)
         except Exception as exc:  # a failed step, service or start-up: the plan stops, what is done stays
             self.stop_reasons.append(f"{type(exc).__name__}: {exc}")
         finally:
+            if pumping is not None:
+                self.RE.loop.call_soon_threadsafe(pump_stop.set)
+                pumping.result(timeout=5.0)
             if progress is not None:
                 progress.close()
             watch_stop.set()

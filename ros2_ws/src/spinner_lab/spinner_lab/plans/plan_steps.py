@@ -48,25 +48,11 @@ def _wait_for_samples(link: RosLink, after_s: float, count: int) -> Generator[An
         yield from bps.sleep(POLL_S)
 
 
-def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
-             progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, None]:
-    """The plan of one step (see the module's docstring)."""
-    link = dev.link
+def _settle_and_hold(index: int, step: dict[str, Any], link: RosLink, start: float, interruptions: int,
+                     progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, tuple | None]:
+    """Settle, then hold; (reference speed, settled, hold start, hold samples), or None if a suspension cut in."""
     label = step["label"]
-    yield from bps.checkpoint()
-    link.publish_event({"event": "step_start", "index": index, "label": label, "run_time_s": link.now_s()})
-    progress("start", {"index": index, "label": label})
-    if step["operator_prompt"] and dev.operator is not None:
-        yield from bps.mv(dev.operator, step["operator_prompt"])
-    yield from bps.mv(dev.shaker, DriveSetpoint(step["frequency_hz"], step["gamma_g"], step["ramp_time_s"]))
-    if step["reset_phase"] and dev.sim_reset is not None:
-        before = link.now_s() or -math.inf
-        yield from bps.mv(dev.sim_reset, step["initial_phase_rad"])
-        start = (yield from _wait_for_samples(link, before, 1)).t_s[0]
-    else:
-        start = link.now_s()
     reference = (yield from _wait_for_samples(link, start - 1e-9, REFERENCE_SAMPLES)).mean_speed_rad_s()
-    progress("settling", {"index": index, "label": label})
     ok = False
     while True:
         samples = link.samples(since_s=start)
@@ -77,6 +63,8 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
             break
         progress("settling", {"index": index, "label": label, "phase_rad": current_phase_rad(samples)})
         yield from bps.sleep(POLL_S)
+        if link.interruptions != interruptions:
+            return None
     hold_start = float(samples.t_s[-1])
     link.publish_event({"event": "hold_start", "index": index, "label": label, "run_time_s": hold_start,
                         "settled": ok})
@@ -84,10 +72,42 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
         hold = link.samples(since_s=hold_start)
         if hold.revolutions() >= step["hold_revolutions"] or (
                 hold.t_s.size and hold.t_s[-1] - hold_start > step["hold_timeout_s"]):
-            break
+            return reference, ok, hold_start, hold
         progress("holding", {"index": index, "label": label, "phase_rad": current_phase_rad(hold),
                              "fraction": hold.revolutions() / step["hold_revolutions"]})
         yield from bps.sleep(POLL_S)
+        if link.interruptions != interruptions:
+            return None
+
+
+def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
+             progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, None]:
+    """The plan of one step (see the module's docstring).
+
+    A suspension during the step makes bluesky redo the step's moves (drive, reset) from its
+    checkpoint when it resumes; settling and holding then start again from there.
+    """
+    link = dev.link
+    label = step["label"]
+    yield from bps.checkpoint()
+    link.publish_event({"event": "step_start", "index": index, "label": label, "run_time_s": link.now_s()})
+    progress("start", {"index": index, "label": label})
+    if step["operator_prompt"] and dev.operator is not None:
+        yield from bps.mv(dev.operator, step["operator_prompt"])
+    interruptions = link.interruptions
+    yield from bps.mv(dev.shaker, DriveSetpoint(step["frequency_hz"], step["gamma_g"], step["ramp_time_s"]))
+    if step["reset_phase"] and dev.sim_reset is not None:
+        before = link.now_s() or -math.inf
+        yield from bps.mv(dev.sim_reset, step["initial_phase_rad"])
+        start = (yield from _wait_for_samples(link, before, 1)).t_s[0]
+    else:
+        start = link.now_s()
+    progress("settling", {"index": index, "label": label})
+    while (outcome := (yield from _settle_and_hold(index, step, link, start, interruptions, progress))) is None:
+        interruptions = link.interruptions  # resumed: the moves since the checkpoint were redone
+        start = link.now_s()
+        link.publish_event({"event": "step_restart", "index": index, "label": label, "run_time_s": start})
+    reference, ok, hold_start, hold = outcome
     result = step_result(hold.first_revolutions(step["hold_revolutions"]), reference)
     values = {"index": index, "label": label, "frequency_hz": step["frequency_hz"], "gamma_g": step["gamma_g"],
               "displacement_mm": step["displacement_mm"],

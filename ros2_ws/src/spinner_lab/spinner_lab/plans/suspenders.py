@@ -78,6 +78,10 @@ def install_suspenders(RE, link: RosLink, settings: dict[str, Any], request_stop
             time.sleep(POLL_S)
             for what, (flag, test) in conditions.items():
                 active = bool(test())
+                if active != flag.get():
+                    link.interruptions += int(active)
+                    link.publish_event({"event": "suspended" if active else "cleared", "reason": what,
+                                        "run_time_s": link.now_s()})
                 flag.put(active)
                 if not active:
                     since.pop(what, None)

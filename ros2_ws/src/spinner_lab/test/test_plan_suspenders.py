@@ -1,0 +1,110 @@
+"""The plan's suspenders, each tripped: a shaker FAULT suspends the plan until it clears (then the step is
+redone and the plan completes), or stops the plan when it lasts longer than the limit."""
+
+import csv
+import json
+import subprocess
+import threading
+import time
+
+import rclpy
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from spinner_lab.plans import plan_file
+from std_srvs.srv import Trigger
+
+from spinner_interfaces.msg import ShakerState
+
+
+def _plan(tmp_path, steps, inject, abort_after_s):
+    raw = yaml.safe_load((plan_file.plans_dir() / "fig3b.yaml").read_text())
+    raw["steps"] = [{"frequency_hz": f} for f in steps]
+    raw["defaults"]["hold_revolutions"] = 2
+    raw["run"]["shaker"] = {"inject": [inject]}  # the simulated DAQ fails once; the drive halts, FAULT latches
+    raw["suspenders"]["abort_after_s"] = abort_after_s
+    path = tmp_path / "plan.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def _marks(bag_dir):
+    out = []
+    for mcap_file in sorted(bag_dir.glob("*.mcap")):
+        with open(mcap_file, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            out += [json.loads(m.data) for *_, m in reader.iter_decoded_messages(topics=["/plan/events"])]
+    return out
+
+
+class Operator:
+    """Watches shaker/state; a few seconds into a FAULT, resets it (as the operator would)."""
+
+    def __init__(self, after_s: float = 4.0) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("test_operator", context=self.context)
+        self.fault_since = None
+        self.resets = 0
+        self.after_s = after_s
+        self.node.create_subscription(ShakerState, "shaker/state", self._on_state, 10)
+        self.client = self.node.create_client(Trigger, "shaker/reset_fault")
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.node.create_timer(0.5, self._tick)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _on_state(self, msg) -> None:
+        if msg.state == ShakerState.STATE_FAULT:
+            self.fault_since = self.fault_since or time.monotonic()
+        else:
+            self.fault_since = None
+
+    def _tick(self) -> None:
+        if self.fault_since is not None and time.monotonic() - self.fault_since > self.after_s:
+            self.client.call_async(Trigger.Request())
+            self.resets += 1
+            self.fault_since = None
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def test_a_shaker_fault_suspends_the_plan_until_cleared_then_the_step_is_redone(tmp_path):
+    path = _plan(tmp_path, [100.0, 95.0], "daq_error@40", 120.0)
+    out = tmp_path / "p"
+    operator = Operator()
+    try:
+        done = subprocess.run(["spinner-lab", "plan", str(path), "--out", str(out)], capture_output=True, text=True,
+                              timeout=400)
+    finally:
+        operator.close()
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert operator.resets >= 1
+    with open(out / "results.csv", newline="") as fh:
+        assert [r["label"] for r in csv.DictReader(fh)] == ["step1", "step2"]
+    marks = [(m["event"], m.get("reason", m.get("label"))) for m in _marks(out / "attempt_1" / "bag")]
+    assert ("suspended", "shaker FAULT") in marks and ("cleared", "shaker FAULT") in marks
+    cut = marks.index(("suspended", "shaker FAULT"))
+    suspended_in = [m for m in marks[:cut] if m[0] == "step_start"][-1][1]
+    after = marks[marks.index(("cleared", "shaker FAULT")):]
+    assert after.index(("step_restart", suspended_in)) < after.index(("step_end", suspended_in))
+    cleared_s = next(m["run_time_s"] for m in _marks(out / "attempt_1" / "bag") if m["event"] == "cleared")
+    with open(out / "results.csv", newline="") as fh:
+        row = next(r for r in csv.DictReader(fh) if r["label"] == suspended_in)
+    assert float(row["t_start_s"]) > cleared_s  # the step's result is measured after the fault cleared
+    assert [m for m in marks if m[0] == "step_end"] == [("step_end", "step1"), ("step_end", "step2")]
+
+
+def test_a_fault_that_lasts_beyond_the_limit_stops_the_plan(tmp_path):
+    path = _plan(tmp_path, [100.0], "daq_error@15", 3.0)
+    out = tmp_path / "p"
+    done = subprocess.run(["spinner-lab", "plan", str(path), "--out", str(out)], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 1
+    assert "spinner-lab plan: stopped: shaker FAULT for more than 3 s" in done.stderr
+    assert done.stdout.strip().splitlines()[-1] == str(out)
+    assert not (out / "results.csv").exists()

@@ -60,3 +60,13 @@ def test_the_verb_refuses_a_bad_plan_with_exit_2_and_creates_nothing(tmp_path):
     assert lines[0] == "spinner-lab plan: error: the plan is invalid:"
     assert any("steps[0].frequency_hz = 0.5" in x for x in lines[1:]) and any("abort_after_s" in x for x in lines[1:])
     assert not out.exists()
+
+
+def test_every_shipped_plan_is_valid():
+    names = sorted(p.name for p in plans_dir().glob("*.yaml"))
+    assert "fig3b.yaml" in names and "bistability.yaml" in names
+    for name in names:
+        plan_file.load(plans_dir() / name)
+    trials = plan_file.load(plans_dir() / "bistability.yaml").steps
+    assert len(trials) == 16 and all(s["from_rest"] and s["gamma_g"] == 1.6 for s in trials)
+    assert len({round(s["initial_phase_rad"], 6) for s in trials}) == 16

@@ -2,7 +2,8 @@
 
 - :class:`Shaker`: readable (state, frequency, target and measured gamma, fault) and settable:
   ``set(DriveSetpoint)`` calls ``shaker/set_drive`` and completes when the shaker HOLDS the new
-  set point (fails on FAULT, a refusal or the timeout).
+  set point (fails on FAULT, a refusal or the timeout); a 0 g set point calls ``shaker/stop``
+  and completes on IDLE.
 - :class:`Pair`: readable measured pair (run time, one-revolution mean phase, mean speed, LOST).
 - :class:`SimReset`: settable; ``set(phi0_rad)`` resets the simulated spinners to (0, phi0).
 - :class:`OperatorPrompt`: settable; ``set(text)`` asks the operator and completes on Enter.
@@ -65,20 +66,26 @@ class Shaker(StandardReadable):
 
     @AsyncStatus.wrap
     async def set(self, value: DriveSetpoint) -> None:
-        """Ask for the set point, then wait until the shaker HOLDS it."""
+        """Ask for the set point, then wait until the shaker HOLDS it (0 g: stop, wait until IDLE)."""
         loop = asyncio.get_running_loop()
-        await loop.run_in_executor(None, self._link.set_drive, value.frequency_hz, value.gamma_g, value.ramp_time_s)
+        stopping = value.gamma_g == 0.0
+        if stopping:
+            await loop.run_in_executor(None, self._link.stop_shaker)
+        else:
+            await loop.run_in_executor(None, self._link.set_drive, value.frequency_hz, value.gamma_g,
+                                       value.ramp_time_s)
         deadline = time.monotonic() + value.timeout_s
         await asyncio.sleep(2 * PUMP_PERIOD_S)  # the state published after the request
         while True:
             s = self._link.shaker()
             if s is not None and s.state == "FAULT":
                 raise RuntimeError(f"the shaker is in FAULT ({s.fault}) instead of holding {value}")
-            if (s is not None and s.state == "HOLDING" and abs(s.frequency_hz - value.frequency_hz) < 1e-6
-                    and abs(s.gamma_target_g - value.gamma_g) < 1e-6):
+            if s is not None and (s.state == "IDLE" if stopping else (
+                    s.state == "HOLDING" and abs(s.frequency_hz - value.frequency_hz) < 1e-6
+                    and abs(s.gamma_target_g - value.gamma_g) < 1e-6)):
                 return
             if time.monotonic() > deadline:
-                raise TimeoutError(f"the shaker did not hold {value} within {value.timeout_s:.0f} s "
+                raise TimeoutError(f"the shaker did not reach {value} within {value.timeout_s:.0f} s "
                                    f"(state {s.state if s else 'unknown'})")
             await asyncio.sleep(PUMP_PERIOD_S)
 

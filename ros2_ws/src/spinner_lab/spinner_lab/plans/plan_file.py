@@ -47,6 +47,9 @@ STEP_PARAMS = (
     ParamSpec("hold_revolutions", 6.0, "revolutions held (and analysed) once settled", 0.1, 1e4),
     ParamSpec("hold_timeout_s", 7200.0, "longest hold (run time), s (a stopped pair never completes its revolutions)",
               1.0, 1e6),
+    ParamSpec("from_rest", False, "rig: stop the drive and wait until the pair has stopped before the step (a "
+              "new initial phase from the bath); simulation: the reset to initial_phase_rad does that"),
+    ParamSpec("rest_timeout_s", 120.0, "longest wait for the pair to stop (run time), s", 1.0, 1e5),
     ParamSpec("operator_prompt", "", "ask the operator this before the step and wait for the answer"),
 )
 """Every key a step (or ``defaults``) may hold."""

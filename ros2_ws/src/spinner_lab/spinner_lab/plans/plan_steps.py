@@ -14,6 +14,7 @@ from typing import Any
 
 import bluesky.plan_stubs as bps
 import bluesky.preprocessors as bpp
+from spinner_common.phase import DEATH_FRACTION
 
 from spinner_lab.plans.devices import DriveSetpoint, OperatorPrompt, Pair, Shaker, SimReset, StepResultReadout
 from spinner_lab.plans.plan_file import PlanConfig
@@ -46,6 +47,22 @@ def _wait_for_samples(link: RosLink, after_s: float, count: int) -> Generator[An
         if samples.t_s.size >= count:
             return samples
         yield from bps.sleep(POLL_S)
+
+
+def _come_to_rest(index: int, step: dict[str, Any], dev: PlanDevices,
+                  progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, None]:
+    """Stop the drive and wait until the pair turns slower than the death fraction of its speed before."""
+    link = dev.link
+    now = link.now_s()
+    before = link.samples(since_s=now - 60.0).mean_speed_rad_s() if now is not None else 0.0
+    progress("stopping", {"index": index, "label": step["label"]})
+    yield from bps.mv(dev.shaker, DriveSetpoint(step["frequency_hz"], 0.0))
+    stop_s = link.now_s()
+    while True:
+        yield from bps.sleep(POLL_S)
+        recent = link.samples(since_s=link.now_s() - 5.0)
+        if recent.mean_speed_rad_s() < DEATH_FRACTION * before or link.now_s() - stop_s > step["rest_timeout_s"]:
+            return
 
 
 def _settle_and_hold(index: int, step: dict[str, Any], link: RosLink, start: float, interruptions: int,
@@ -95,6 +112,8 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
     if step["operator_prompt"] and dev.operator is not None:
         yield from bps.mv(dev.operator, step["operator_prompt"])
     interruptions = link.interruptions
+    if step["from_rest"] and not (step["reset_phase"] and dev.sim_reset is not None):
+        yield from _come_to_rest(index, step, dev, progress)
     yield from bps.mv(dev.shaker, DriveSetpoint(step["frequency_hz"], step["gamma_g"], step["ramp_time_s"]))
     if step["reset_phase"] and dev.sim_reset is not None:
         before = link.now_s() or -math.inf

@@ -5,15 +5,17 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ShakerState.msg"
   "msg/AccelBlock.msg"
   "msg/SpinnerState.msg"
   "msg/SpinnerStateArray.msg"
+  "msg/SyncState.msg"
   "srv/SetDrive.srv"
   "srv/ResetSim.srv"
-  DEPENDENCIES std_msgs geometry_msgs
+  DEPENDENCIES std_msgs geometry_msgs builtin_interfaces
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -6,7 +6,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={PACKAGE: ["data/*.yaml", "data/syncspinners/LICENSE", "data/syncspinners/*.md",
+    package_data={PACKAGE: ["data/*.yaml", "data/*.json", "data/syncspinners/LICENSE", "data/syncspinners/*.md",
                             "data/syncspinners/*/*.csv"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -24,6 +24,8 @@ setup(
             "spinner-lab = spinner_lab.cli:main",
             "recorder = spinner_lab.recorder:main",
             "player = spinner_lab.player:main",
+            "sync_monitor = spinner_lab.live.sync_monitor_node:main",
+            "view_bridge = spinner_lab.live.bridge_node:main",
         ],
         "spinner_lab.verbs": [
             "run = spinner_lab.run_cli:RunVerb",
@@ -32,6 +34,7 @@ setup(
             "replay = spinner_lab.session_cli:ReplayVerb",
             "info = spinner_lab.session_cli:InfoVerb",
             "recover = spinner_lab.session_cli:RecoverVerb",
+            "view = spinner_lab.live.view_cli:ViewVerb",
         ],
     },
 )

@@ -1,0 +1,1 @@
+"""The live view of the lab: the synchronisation monitor, the Foxglove bridge and ``spinner-lab view``."""

@@ -155,18 +155,24 @@ class RunVerb(Verb):
         parser.add_argument("--out", type=Path, help="session directory (default: runs/<time>_<name>)")
         parser.add_argument("--duration-s", type=float, help="override the run's duration (simulated s in sim mode)")
         parser.add_argument("--no-analysis", action="store_true", help="skip the analysis after the run")
+        parser.add_argument("--view", action="store_true", help="also serve the live Foxglove view (prints its URL)")
 
     def main(self, args: argparse.Namespace) -> int:
         try:
             cfg = load(args.config)
             if args.duration_s is not None:
                 cfg = from_dict({**cfg.to_dict(), "duration_s": args.duration_s})
+            if args.view:
+                cfg = from_dict({**cfg.to_dict(), "view": {**cfg.to_dict()["view"], "enabled": True}})
             session = args.out or default_session_dir(cfg)
             if session.exists() and any(session.iterdir()):
                 raise CliError(f"session directory {session} exists and is not empty")
             resolve_executables(cfg)  # a missing executable fails before anything starts
         except (ValueError, FileNotFoundError) as exc:
             raise CliError(str(exc)) from None
+        if cfg.view.enabled:
+            print(f"spinner-lab run: live view at {cfg.view.url} (Foxglove: Open connection > Foxglove WebSocket)",
+                  flush=True)
         status = run_session(cfg, session)
         if status == 0 and not args.no_analysis:
             from spinner_lab.session_analysis import analyze_session

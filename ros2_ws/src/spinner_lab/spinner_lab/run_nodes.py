@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from spinner_lab.live.run_nodes import live_nodes
 from spinner_lab.run_config import RunConfig
 from spinner_lab.supervisor import ProcessSpec
 
@@ -76,6 +77,7 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             # in simulation the first frame shows theta(0): report absolute angles from it
             "initial_theta_rad": [s.theta0_rad for s in cfg.spinners] if sim else [0.0],
         })
+    nodes.update(live_nodes([s.free_speed_rad_s for s in cfg.spinners], cfg.camera.px_per_mm, cfg.view))
     if sim:
         nodes["sim"] = ("spinner_sim", "sim_node", {
             "output_mode": cfg.sim_output,
@@ -92,7 +94,7 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "publish_clock": True,
             "start_delay_s": START_DELAY_S,
             # the recorder and the tracker must be listening before the first frame
-            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel",
+            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel", "sync/state",
                                      *(["camera/image_raw", "camera/camera_info"] if camera_mode else [])],
             "frame_rate_hz": cfg.camera.frame_rate_hz,
             "width_px": cfg.camera.width_px,

@@ -29,3 +29,7 @@ camera:
 record:
   topics: all                  # all | list of topic names
   exclude: ['^/camera/image_raw$']  # regular expressions; the lossless PNG copy is recorded instead
+view:                          # live Foxglove view of the run (`spinner-lab run --view` turns it on)
+  enabled: false
+  host: 127.0.0.1              # loopback: the WebSocket server has no authentication
+  port: 8765

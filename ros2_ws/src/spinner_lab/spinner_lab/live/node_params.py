@@ -7,6 +7,7 @@ import math
 from spinner_common.params import ParamSpec
 
 from spinner_lab.live.sync_monitor import SyncThresholds
+from spinner_lab.live.view_spec import HOST, PORT
 
 _DEFAULT = SyncThresholds()
 
@@ -28,9 +29,8 @@ SYNC_MONITOR_PARAMS = [
 ]
 
 BRIDGE_PARAMS = [
-    ParamSpec("host", "127.0.0.1", "address the WebSocket server binds (loopback by default; it has no "
-              "authentication)", read_only=True),
-    ParamSpec("port", 8765, "TCP port of the WebSocket server (0: any free port)", 0, 65535, read_only=True),
+    HOST,
+    PORT,
     ParamSpec("exclude", ["^/camera/image_raw$", "^/camera/image_raw/compressed$"],
               "topics (regular expressions on the absolute name) not offered as such; the camera is offered "
               "as JPEG on camera/view/compressed instead"),

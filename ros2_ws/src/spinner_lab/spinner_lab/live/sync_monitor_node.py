@@ -67,9 +67,11 @@ class SyncMonitorNode(Node):
             SyncThresholds(v["mode_tolerance_rad"], v["death_fraction"], v["death_window_s"], v["tail_fraction"]),
             spinner_ids=None if ids == [0] else (ids[0], ids[1]),
             free_speed_rad_s=v["free_speed_rad_s"] or None, window_samples=v["window_samples"] or None)
+        # subscribe before advertising sync/state: a run's simulator starts its clock once the recorder
+        # records sync/state, so by then this node already listens to spinners/state
+        self.create_subscription(SpinnerStateArray, "spinners/state", self.on_state, DATA_QOS_DEPTH)
         self.pub = self.create_publisher(SyncState, "sync/state", DATA_QOS_DEPTH)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.create_subscription(SpinnerStateArray, "spinners/state", self.on_state, DATA_QOS_DEPTH)
         self.create_timer(1.0, self.publish_diagnostics)
         self.last: SyncEstimate | None = None
 

@@ -162,7 +162,10 @@ class ShakerNode(Node):
             self.controller.heartbeat()
             resp.gamma_ceiling_g = self._ceiling_g(req.frequency_hz)
         resp.accepted, resp.reason = bool(ok), reason
-        (self.get_logger().info if ok else self.get_logger().warn)(f"set_drive: {reason}")
+        if ok:  # one severity per call site: rclpy refuses a call site that changes it
+            self.get_logger().info(f"set_drive: {reason}")
+        else:
+            self.get_logger().warning(f"set_drive: {reason}")
         return resp
 
     def _ceiling_g(self, f_hz: float) -> float:

@@ -8,8 +8,9 @@ the parameters ``shaker/frequency_hz``, ``shaker/gamma_g``, ``shaker/ramp_time_s
 viewer as an error status with the shaker's reason and the values stay), the
 services ``shaker/stop`` and ``shaker/reset_fault``, and the graph's time (sim time
 when simulated). WebSocket subprotocol ``foxglove.sdk.v1``; loopback by default,
-no authentication. Subscriptions are best-effort, so a slow viewer never holds up
-a publisher or the recorder; the node publishes nothing on ROS.
+no authentication. The node subscribes a ROS topic only while a viewer subscribes
+to a channel that needs it (nothing while nobody watches), best-effort, so a slow
+viewer never holds up a publisher or the recorder; it publishes nothing on ROS.
 """
 
 from __future__ import annotations
@@ -74,16 +75,28 @@ class DriveParameters(foxglove.websocket.ServerListener):
 
     def __init__(self, node: BridgeNode) -> None:
         self.node = node
-        self.server = None
+        self.refusals: list[str] = []  # sent by the node's thread: the server cannot be called from its callbacks
+        self.subscriptions_changed = threading.Event()  # the node's thread (re)subscribes its ROS topics
+
+    def on_subscribe(self, client, channel) -> None:
+        self.subscriptions_changed.set()
+
+    def on_unsubscribe(self, client, channel) -> None:
+        self.subscriptions_changed.set()
 
     def values(self) -> list[Parameter]:
         v = self.node.drive
         return [Parameter(n, value=float(v[n]), type=ParameterType.Float64) for n in DRIVE_PARAMETERS]
 
     def on_get_parameters(self, client, param_names: list[str], request_id: str | None = None) -> list[Parameter]:
+        self.node.want_drive = True
         return [p for p in self.values() if not param_names or p.name in param_names]
 
+    def on_parameters_subscribe(self, param_names: list[str]) -> None:
+        self.node.want_drive = True
+
     def on_set_parameters(self, client, parameters: list[Parameter], request_id: str | None = None) -> list[Parameter]:
+        self.node.want_drive = True
         changes: dict[str, float] = {}
         problem = None
         for p in parameters:
@@ -96,8 +109,8 @@ class DriveParameters(foxglove.websocket.ServerListener):
                 changes[p.name] = float(value)
         if problem is None and changes:
             problem = self.node.set_drive(changes)
-        if problem is not None and self.server is not None:
-            self.server.publish_status(f"refused: {problem}", StatusLevel.Error, id="shaker/set_drive")
+        if problem is not None:
+            self.refusals.append(f"refused: {problem}")
         return self.values()
 
 
@@ -118,13 +131,15 @@ class BridgeNode(Node):
             name="spinner-lab", host=v["host"], port=v["port"], context=self.view.context,
             capabilities=[Capability.Parameters, Capability.Services, Capability.Time],
             server_listener=self.listener, supported_encodings=["cdr"], services=self._forwarded_services())
-        self.listener.server = self.server
+        self._types: dict[str, type | None] = {}
         self._subs: dict[str, Any] = {}
         self.failures = 0
         self.best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.create_subscription(ShakerState, "shaker/state", self.on_shaker_state, self.best_effort)
+        self.want_drive = False  # shaker/state is followed once a viewer asks for the parameters
+        self.drive_known = threading.Event()
+        self._drive_sub = None
         self.create_timer(v["discovery_period_s"], self.discover)
-        self.create_timer(0.1, self.broadcast_time, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(0.1, self.tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.discover()
         self.get_logger().info(f"Foxglove view at {self.url} (subprotocol foxglove.sdk.v1)")
 
@@ -156,19 +171,30 @@ class BridgeNode(Node):
         return out
 
     def discover(self) -> None:
+        """Offer every new topic that has a publisher (its ROS subscription waits for a viewer)."""
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or len(types) != 1 or not self.get_publishers_info_by_topic(topic):
+            if topic in self._types or len(types) != 1 or not self.get_publishers_info_by_topic(topic):
                 continue
             type_name = types[0]
             try:
-                msg_type = message_class(type_name)
+                self._types[topic] = message_class(type_name)
                 self.view.add_topic(topic, type_name)
             except (ImportError, AttributeError, FileNotFoundError, ValueError) as exc:
                 self.get_logger().warning(f"not offering {topic}: type {type_name} unavailable ({exc})")
-                self._subs[topic] = None
-                continue
+                self._types[topic] = None
+        self.listener.subscriptions_changed.set()
+
+    def _follow_viewers(self) -> None:
+        """Subscribe the ROS topics the viewers' subscriptions need, and only those."""
+        wanted = {t for t in self.view.wanted_sources() if self._types.get(t) is not None}
+        for topic in set(self._subs) - wanted:
+            self.destroy_subscription(self._subs.pop(topic))
+        for topic in wanted - set(self._subs):
             self._subs[topic] = self.create_subscription(
-                msg_type, topic, lambda data, t=topic: self.forward(t, data), self.best_effort, raw=True)
+                self._types[topic], topic, lambda data, t=topic: self.forward(t, data), self.best_effort, raw=True)
+        if self.want_drive and self._drive_sub is None:
+            self._drive_sub = self.create_subscription(ShakerState, "shaker/state", self.on_shaker_state,
+                                                       self.best_effort)
 
     def forward(self, topic: str, data: bytes) -> None:
         """One raw message to the view; a message the view cannot use is logged, never fatal to the run."""
@@ -178,19 +204,28 @@ class BridgeNode(Node):
             self.failures += 1
             self.get_logger().error(f"view: {topic}: {type(exc).__name__}: {exc}", throttle_duration_sec=10.0)
 
-    def broadcast_time(self) -> None:
+    def tick(self) -> None:
+        """Every 0.1 s of wall time: follow the viewers, send the graph's time and any refusal."""
+        if self.listener.subscriptions_changed.is_set() or (self.want_drive and self._drive_sub is None):
+            self.listener.subscriptions_changed.clear()
+            self._follow_viewers()
         now = self.get_clock().now().nanoseconds
         if now > 0:
             self.server.broadcast_time(now)
+        while self.listener.refusals:
+            self.server.publish_status(self.listener.refusals.pop(0), StatusLevel.Error, id="shaker/set_drive")
 
     def on_shaker_state(self, msg: ShakerState) -> None:
         new = {"shaker/frequency_hz": msg.frequency_hz, "shaker/gamma_g": msg.gamma_target_g}
+        self.drive_known.set()
         if any(new[k] != self.drive[k] for k in new):
             self.drive.update(new)
             self.server.publish_parameter_values(self.listener.values())
 
     def set_drive(self, changes: dict[str, float]) -> str | None:
         """Request the set point with ``changes``; None when accepted, else why not."""
+        self.want_drive = True
+        self.drive_known.wait(SERVICE_TIMEOUT_S)  # the first shaker/state after subscribing
         wanted = {**self.drive, **changes}
         if not self.set_drive_client.service_is_ready():
             return "shaker/set_drive is not available (is the shaker node running?)"

@@ -136,6 +136,17 @@ class ViewChannels:
         self._channels[topic] = Channel(topic, message_encoding="cdr", context=self.context,
                                         schema=Schema(name=type_name, encoding="ros2msg", data=text.encode()))
 
+    def wanted_sources(self) -> set[str]:
+        """The topics whose messages are needed now: those a client subscribes to, and the sources of
+        the subscribed derived channels (the camera for the JPEG view and the detections' image size,
+        spinners/state for the detections)."""
+        wanted = {t for t, c in self._channels.items() if c is not None and c.has_sinks()}
+        if self.camera.has_sinks() or self.detections.has_sinks():
+            wanted |= {t for t in self._types if t in self.options.camera_topics}
+        if self.detections.has_sinks():
+            wanted |= {t for t, ty in self._types.items() if ty == STATE_TYPE and t.endswith("/spinners/state")}
+        return wanted
+
     def add_topics(self, topics: Iterable[tuple[str, str, str | None]]) -> None:
         for topic, type_name, schema in topics:
             self.add_topic(topic, type_name, schema)

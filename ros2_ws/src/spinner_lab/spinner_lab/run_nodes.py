@@ -57,6 +57,8 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
         "topics": [] if cfg.record.topics == "all" else list(cfg.record.topics),
         "exclude": exclude or [""],
     })
+    # the live nodes start before (so stop after) every source of the frames they follow
+    nodes.update(live_nodes([s.free_speed_rad_s for s in cfg.spinners], cfg.camera.px_per_mm, cfg.view))
     nodes["shaker"] = ("shaker_bridge", "shaker_node", {
         "backend": "sim" if sim else "nidaqmx",
         "frequency_hz": cfg.drive.frequency_hz,
@@ -77,7 +79,6 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             # in simulation the first frame shows theta(0): report absolute angles from it
             "initial_theta_rad": [s.theta0_rad for s in cfg.spinners] if sim else [0.0],
         })
-    nodes.update(live_nodes([s.free_speed_rad_s for s in cfg.spinners], cfg.camera.px_per_mm, cfg.view))
     if sim:
         nodes["sim"] = ("spinner_sim", "sim_node", {
             "output_mode": cfg.sim_output,

@@ -175,10 +175,12 @@ class RunVerb(Verb):
                   flush=True)
         status = run_session(cfg, session)
         if status == 0 and not args.no_analysis:
+            from spinner_lab.report import write_report
             from spinner_lab.session_analysis import analyze_session
 
             try:
                 analyze_session(session, out_dir=session / "analysis")
+                write_report(session / "analysis")
             except ValueError as exc:
                 print(f"spinner-lab run: analysis failed: {exc}", file=sys.stderr)
                 status = 1

@@ -21,7 +21,9 @@ FIELDS = ("mean_phase_rad", "drift_rate_rad_s", "mean_speed_rad_s")
 
 
 def _prefix(s: PairSeries, k: int) -> PairSeries:
-    cut = (lambda a: None if a is None else a[:k])
+    def cut(a):
+        return None if a is None else a[:k]
+
     return PairSeries(s.label, s.t_s[:k], s.phi_rad[:k], theta_rad=cut(s.theta_rad), omega_rad_s=cut(s.omega_rad_s),
                       free_speed_rad_s=s.free_speed_rad_s)
 

@@ -16,6 +16,7 @@ viewer never holds up a publisher or the recorder; it publishes nothing on ROS.
 from __future__ import annotations
 
 import math
+import os
 import threading
 from typing import Any
 
@@ -120,6 +121,7 @@ class BridgeNode(Node):
     def __init__(self) -> None:
         super().__init__("view_bridge")
         v = self.v = declare_parameters(self, BRIDGE_PARAMS)
+        os.nice(v["nice"])  # the view yields the CPU to the recorder and the measuring nodes
         self.view = ViewChannels(foxglove.Context(), ViewOptions(
             exclude=tuple(v["exclude"]), camera_topics=(absolute(v["camera_topic"]),),
             jpeg_quality=v["jpeg_quality"], px_per_mm=v["px_per_mm"], spinner_radius_mm=v["spinner_radius_mm"]))

@@ -38,5 +38,7 @@ BRIDGE_PARAMS = [
     ParamSpec("jpeg_quality", 80, "JPEG quality of the camera view", 10, 100),
     ParamSpec("px_per_mm", 12.0, "camera scale, px/mm (to draw the detections)", 0.01, 1000.0),
     ParamSpec("spinner_radius_mm", 10.0, "radius of the outline drawn around each spinner, mm", 0.1, 100.0),
+    ParamSpec("nice", 10, "scheduling niceness added to this process, so that under load the recorder and "
+              "the measuring nodes come first", 0, 19, read_only=True),
     ParamSpec("discovery_period_s", 1.0, "how often new topics are looked for, s", 0.1, 60.0),
 ]

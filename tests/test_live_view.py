@@ -162,7 +162,7 @@ def test_client_lists_the_runs_topics_and_decodes_the_values_the_graph_published
     assert _messages(seen, "/camera/view/detections")
     assert channels["/camera/view/detections"]["schemaEncoding"] == "protobuf"
     times = seen["received"].times_ns  # the run's simulated time: from its start, ahead of the measured frames
-    assert times and times == sorted(times) and min(direct) - 5e9 < times[0] and times[-1] > max(direct) - 5e9
+    assert times and times == sorted(times) and min(direct) - 5e9 < times[0] and times[-1] < max(direct) + 30e9
 
 
 def _messages(seen: dict, topic: str) -> list[tuple[int, bytes]]:

@@ -36,6 +36,19 @@ fi
 "$PYTHON_BIN" -c 'import sys; assert sys.version_info[:2] == (3, 11), sys.version' 2>/dev/null \
   || fail "ROS 2 Jazzy wheels need CPython 3.11; '$PYTHON_BIN' is $("$PYTHON_BIN" --version 2>&1)"
 
+step="chromium"
+# Debian's chromium: the report test opens analysis/report.html in it (headless). Root-only apt step.
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "bootstrap: installing Debian's chromium (the report test opens analysis/report.html in it)"
+    { apt-get install -y -qq chromium >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq chromium >/dev/null; }; } \
+      || fail "apt-get could not install chromium"
+  else
+    echo "bootstrap: chromium is not installed and this is not root: skipped; run 'sudo apt-get install chromium'" \
+         "(the report test fails without it)"
+  fi
+fi
+
 step="virtual environment"
 if [ ! -x "$VENV/bin/python" ]; then
   echo "bootstrap: creating $VENV"

@@ -33,7 +33,7 @@ from spinner_common.node_utils import stamp_to_ns
 from spinner_lab.run_config import default_run_path
 from std_srvs.srv import Trigger
 
-from spinner_interfaces.msg import ShakerState, SpinnerStateArray
+from spinner_interfaces.msg import SpinnerStateArray
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 MSG_DIR = Path(__file__).resolve().parents[1] / "spinner_interfaces" / "msg"
@@ -65,8 +65,7 @@ async def _watch(url: str) -> dict:
             await asyncio.sleep(0.5)
     try:
         c = client
-        wanted = ("/spinners/state", "/shaker/state", "/sync/state", "/camera/view/compressed",
-                  "/camera/view/detections")
+        wanted = ("/spinners/state", "/sync/state", "/camera/view/compressed", "/camera/view/detections")
         assert await c.pump(lambda r: all(c.channel(t) for t in wanted), 60), sorted(
             ch["topic"] for ch in c.received.channels.values())
         out["server_info"] = c.received.server_info
@@ -99,7 +98,6 @@ def live(tmp_path_factory) -> dict:
     session = tmp / "session"
     probe = Probe("test_live_view_probe")
     probe.listen(SpinnerStateArray, "spinners/state", 100)
-    probe.listen(ShakerState, "shaker/state", 100)
     stop = threading.Event()
     lock = threading.Lock()
 
@@ -170,20 +168,29 @@ def _messages(seen: dict, topic: str) -> list[tuple[int, bytes]]:
     return [(t, d) for s, t, d in seen["received"].messages if s == sub]
 
 
+def _recorded_targets(session: Path) -> list[float]:
+    """gamma_target_g of every recorded shaker/state, read with rosbags."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg((MSG_DIR / "ShakerState.msg").read_text(), "spinner_interfaces/msg/ShakerState"))
+    with AnyReader([session / "bag"], default_typestore=store) as reader:
+        conns = [c for c in reader.connections if c.topic == "/shaker/state"]
+        return [reader.deserialize(raw, c.msgtype).gamma_target_g for c, _t, raw in reader.messages(connections=conns)]
+
+
 def test_out_of_range_set_point_is_refused_with_the_shakers_reason(live):
     r = live["seen"]["received"]
     refusal = [s for s in r.statuses if s["level"] == 2]
     assert refusal and "ceiling" in refusal[0]["message"], r.statuses
     values = next(p for p in r.parameter_values if p.get("id") == "too-high")["parameters"]
     assert next(v["value"] for v in values if v["name"] == "shaker/gamma_g") != 9.0
-    assert all(m.gamma_target_g < 9.0 for m in live["ros"]["shaker/state"])
+    assert all(g < 9.0 for g in _recorded_targets(live["session"]))
 
 
 def test_setting_the_set_point_parameter_changes_shaker_state(live):
     r = live["seen"]["received"]
     values = next(p for p in r.parameter_values if p.get("id") == "ok")["parameters"]
     assert next(v["value"] for v in values if v["name"] == "shaker/gamma_g") == pytest.approx(1.3)
-    targets = [m.gamma_target_g for m in live["ros"]["shaker/state"]]
+    targets = _recorded_targets(live["session"])
     assert targets[0] == pytest.approx(1.6) and 1.3 in [round(t, 9) for t in targets]
 
 

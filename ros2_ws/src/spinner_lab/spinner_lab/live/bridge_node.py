@@ -7,10 +7,11 @@ the parameters ``shaker/frequency_hz``, ``shaker/gamma_g``, ``shaker/ramp_time_s
 (a change calls the validated ``shaker/set_drive``; a refusal is sent to the
 viewer as an error status with the shaker's reason and the values stay), the
 services ``shaker/stop`` and ``shaker/reset_fault``, and the graph's time (sim time
-when simulated). WebSocket subprotocol ``foxglove.sdk.v1``; loopback by default,
-no authentication. The node subscribes a ROS topic only while a viewer subscribes
-to a channel that needs it (nothing while nobody watches), best-effort, so a slow
-viewer never holds up a publisher or the recorder; it publishes nothing on ROS.
+when simulated); topics faster than ``max_rate_hz`` are thinned for the view.
+WebSocket subprotocol ``foxglove.sdk.v1``; loopback by default, no authentication.
+The node subscribes a ROS topic only while a viewer subscribes to a channel that
+needs it (nothing while nobody watches), best-effort, so a slow viewer never holds
+up a publisher or the recorder; it publishes nothing on ROS.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 import math
 import os
 import threading
+import time
 from typing import Any
 
 import foxglove
@@ -136,6 +138,9 @@ class BridgeNode(Node):
         self._types: dict[str, type | None] = {}
         self._subs: dict[str, Any] = {}
         self.failures = 0
+        self.thinned = 0
+        self._last_forward: dict[str, float] = {}
+        self._min_interval_s = 1.0 / v["max_rate_hz"]
         self.best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.want_drive = False  # shaker/state is followed once a viewer asks for the parameters
         self.drive_known = threading.Event()
@@ -199,7 +204,13 @@ class BridgeNode(Node):
                                                        self.best_effort)
 
     def forward(self, topic: str, data: bytes) -> None:
-        """One raw message to the view; a message the view cannot use is logged, never fatal to the run."""
+        """One raw message to the view (at most ``max_rate_hz`` per topic); a message the view cannot use is
+        logged, never fatal to the run."""
+        wall = time.monotonic()
+        if wall - self._last_forward.get(topic, -math.inf) < self._min_interval_s:
+            self.thinned += 1
+            return
+        self._last_forward[topic] = wall
         try:
             self.view.log(topic, data, self.get_clock().now().nanoseconds)
         except Exception as exc:  # the view must not stop a recording run

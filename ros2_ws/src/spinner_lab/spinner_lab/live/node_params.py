@@ -40,5 +40,7 @@ BRIDGE_PARAMS = [
     ParamSpec("spinner_radius_mm", 10.0, "radius of the outline drawn around each spinner, mm", 0.1, 100.0),
     ParamSpec("nice", 10, "scheduling niceness added to this process, so that under load the recorder and "
               "the measuring nodes come first", 0, 19, read_only=True),
+    ParamSpec("max_rate_hz", 30.0, "most messages per wall second forwarded per topic (faster topics such as "
+              "clock and shaker/state are thinned for the view, never for the recording)", 1.0, 10000.0),
     ParamSpec("discovery_period_s", 1.0, "how often new topics are looked for, s", 0.1, 60.0),
 ]

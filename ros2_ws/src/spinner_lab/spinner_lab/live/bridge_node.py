@@ -6,8 +6,9 @@ drawn over it (:mod:`spinner_lab.live.view_channels`), the shaker's set point as
 the parameters ``shaker/frequency_hz``, ``shaker/gamma_g``, ``shaker/ramp_time_s``
 (a change calls the validated ``shaker/set_drive``; a refusal is sent to the
 viewer as an error status with the shaker's reason and the values stay), the
-services ``shaker/stop`` and ``shaker/reset_fault``, and the graph's time (sim time
-when simulated); topics faster than ``max_rate_hz`` are thinned for the view.
+services ``shaker/stop`` and ``shaker/reset_fault``, and the graph's time: the
+latest stamp of the messages shown (sim time when simulated; the node itself runs on
+wall time and so does not follow the fast ``/clock``); topics faster than ``max_rate_hz`` are thinned for the view.
 WebSocket subprotocol ``foxglove.sdk.v1``; loopback by default, no authentication.
 The node subscribes a ROS topic only while a viewer subscribes to a channel that
 needs it (nothing while nobody watches), best-effort, so a slow viewer never holds
@@ -35,6 +36,7 @@ from foxglove.websocket import (
 )
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter as RosParameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from spinner_common.node_utils import declare_parameters, run_node
@@ -123,6 +125,9 @@ class BridgeNode(Node):
     def __init__(self) -> None:
         super().__init__("view_bridge")
         v = self.v = declare_parameters(self, BRIDGE_PARAMS)
+        if self.get_parameter("use_sim_time").value:  # the messages' stamps give the run's time
+            self.set_parameters([RosParameter("use_sim_time", RosParameter.Type.BOOL, False)])
+        self.time_ns = 0
         os.nice(v["nice"])  # the view yields the CPU to the recorder and the measuring nodes
         self.view = ViewChannels(foxglove.Context(), ViewOptions(
             exclude=tuple(v["exclude"]), camera_topics=(absolute(v["camera_topic"]),),
@@ -212,7 +217,10 @@ class BridgeNode(Node):
             return
         self._last_forward[topic] = wall
         try:
-            self.view.log(topic, data, self.get_clock().now().nanoseconds)
+            stamp = self.view.stamp_ns(topic, data)
+            if stamp is not None and stamp > self.time_ns:
+                self.time_ns = stamp
+            self.view.log(topic, data, stamp if stamp is not None else self.time_ns or time.time_ns())
         except Exception as exc:  # the view must not stop a recording run
             self.failures += 1
             self.get_logger().error(f"view: {topic}: {type(exc).__name__}: {exc}", throttle_duration_sec=10.0)
@@ -222,9 +230,8 @@ class BridgeNode(Node):
         if self.listener.subscriptions_changed.is_set() or (self.want_drive and self._drive_sub is None):
             self.listener.subscriptions_changed.clear()
             self._follow_viewers()
-        now = self.get_clock().now().nanoseconds
-        if now > 0:
-            self.server.broadcast_time(now)
+        if self.time_ns > 0:
+            self.server.broadcast_time(self.time_ns)
         while self.listener.refusals:
             self.server.publish_status(self.listener.refusals.pop(0), StatusLevel.Error, id="shaker/set_drive")
 

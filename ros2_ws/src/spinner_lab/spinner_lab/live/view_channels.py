@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import re
+import struct
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -70,6 +71,23 @@ def absolute(topic: str) -> str:
     return topic if topic.startswith("/") else "/" + topic
 
 
+def stamped_first(type_name: str, schema_text: str) -> bool:
+    """Whether a message's CDR starts with a time (a std_msgs/Header's stamp, or rosgraph_msgs/Clock)."""
+    if type_name == "rosgraph_msgs/msg/Clock":
+        return True
+    for line in schema_text.splitlines():
+        field = line.split("#", 1)[0].split()
+        if field:
+            return field[0] in ("std_msgs/Header", "Header") and len(field) == 2
+    return False
+
+
+def cdr_stamp_ns(data: bytes) -> int:
+    """The leading time (int32 s, uint32 ns after the 4-byte CDR encapsulation header) of a message, ns."""
+    sec, nsec = struct.unpack_from("<iI" if data[1] & 1 else ">iI", data, 4)
+    return sec * 1_000_000_000 + nsec
+
+
 def jpeg_bytes(image: np.ndarray, quality: int) -> bytes:
     """JPEG of a mono8 or BGR8 image."""
     ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
@@ -109,6 +127,7 @@ class ViewChannels:
         self._exclude = [re.compile(p) for p in options.exclude if p]
         self._channels: dict[str, Channel | None] = {}
         self._types: dict[str, str] = {}
+        self._stamped: set[str] = set()
         self._store = get_typestore(Stores.ROS2_JAZZY)
         self._registered: set[str] = set()
         self._camera_source: str | None = None
@@ -130,8 +149,12 @@ class ViewChannels:
         self._types[topic] = type_name
         if any(p.search(topic) for p in self._exclude):
             self._channels[topic] = None
+            if type_name in (IMAGE_TYPE, COMPRESSED_TYPE):
+                self._stamped.add(topic)
             return
         text = schema_text if schema_text is not None else message_definition(type_name)
+        if stamped_first(type_name, text):
+            self._stamped.add(topic)
         self._register(type_name, text)
         self._channels[topic] = Channel(topic, message_encoding="cdr", context=self.context,
                                         schema=Schema(name=type_name, encoding="ros2msg", data=text.encode()))
@@ -146,6 +169,10 @@ class ViewChannels:
         if self.detections.has_sinks():
             wanted |= {t for t, ty in self._types.items() if ty == STATE_TYPE and t.endswith("/spinners/state")}
         return wanted
+
+    def stamp_ns(self, topic: str, data: bytes) -> int | None:
+        """The header stamp (or clock time) a message of ``topic`` carries, ns; None when it has none."""
+        return cdr_stamp_ns(data) if absolute(topic) in self._stamped and len(data) >= 12 else None
 
     def add_topics(self, topics: Iterable[tuple[str, str, str | None]]) -> None:
         for topic, type_name, schema in topics:

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import pytest
 import websockets
-from spinner_lab.authors_data import bundled_data_dir
+from spinner_lab.analysis.analyze import analyze_session
+from spinner_lab.analysis.authors_data import bundled_data_dir
 from spinner_lab.report import write_report
-from spinner_lab.session_analysis import analyze_session
 
 pytestmark = [pytest.mark.integration]
 

@@ -11,10 +11,16 @@ import math
 
 import numpy as np
 import pytest
-from spinner_lab.authors_data import bundled_data_dir, load_amplitude_death, load_bistability, load_non_identical
+from spinner_common.status import SpinnerStatus
+from spinner_lab.analysis.authors_data import (
+    bundled_data_dir,
+    load_amplitude_death,
+    load_bistability,
+    load_non_identical,
+)
+from spinner_lab.analysis.pair import PairSeries, analyze_pair
+from spinner_lab.analysis.states import StateSample, pair_from_states
 from spinner_lab.live.sync_monitor import PairRecord, SyncMonitor, SyncThresholds, estimate
-from spinner_lab.pair_analysis import PairSeries, analyze_pair
-from spinner_lab.session_analysis import STATUS_LOST, StateSample, session_pair
 
 DATA = bundled_data_dir()
 FIELDS = ("mean_phase_rad", "drift_rate_rad_s", "mean_speed_rad_s")
@@ -114,7 +120,7 @@ def test_pair_record_selects_frames_as_the_session_analysis_does():
         status = [0, 0]
         reset = [False, False]
         if k == 20:
-            status[1] = STATUS_LOST
+            status[1] = int(SpinnerStatus.LOST)
         if k == 30:
             theta[0] -= 2 * math.pi / 3 * 2 + 0.01  # an unwrap reset: a new branch
             reset[0] = True
@@ -128,7 +134,7 @@ def test_pair_record_selects_frames_as_the_session_analysis_does():
     record = PairRecord((1, 2), 0.19)
     for s in samples:
         record.add(s)
-    offline, _, _ = session_pair(samples, 0.19, "x", [], (1, 2))
+    offline, _, _ = pair_from_states(samples, 0.19, "x", [], (1, 2))
     online = record.series()
     assert record.skipped == 3
     for name in ("t_s", "phi_rad", "theta_rad", "omega_rad_s"):

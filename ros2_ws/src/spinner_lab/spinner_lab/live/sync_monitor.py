@@ -4,12 +4,12 @@ At every frame the monitor reports what ``spinner-lab analyze`` would report of 
 record received so far: it keeps the usable frames as the analysis selects them
 (both spinners present, no LOST spinner, finite values, unwrap resets stitched
 modulo 2 pi/3) and evaluates the prefix with the analysis itself
-(:func:`spinner_lab.pair_analysis.analyze_pair`, i.e. the one-revolution trailing
+(:func:`spinner_lab.analysis.pair.analyze_pair`, i.e. the one-revolution trailing
 mean, folding and classification of :mod:`spinner_common.phase`). So the last
 estimate of a session equals its offline analysis, to rounding.
 
 Why the frames are kept here instead of re-running
-:func:`spinner_lab.session_analysis.session_pair` on every frame: that function
+:func:`spinner_lab.analysis.states.pair_from_states` on every frame: that function
 builds its arrays in Python from every message, 6 ms per call at 600 frames and
 57 ms at 10 000 (quadratic over a run); appending one row costs microseconds and
 the numpy analysis of the prefix 0.7-1.6 ms. The selection rules are the same and a
@@ -23,10 +23,11 @@ import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
-from spinner_common.phase import classify, fold_phase
+from spinner_common.phase import DEATH_FRACTION, MODE_TOLERANCE_RAD, classify, fold_phase
+from spinner_common.status import SpinnerStatus
 
-from spinner_lab.pair_analysis import DEATH_FRACTION, DEATH_WINDOW_S, PairSeries, analyze_pair
-from spinner_lab.session_analysis import STATUS_LOST, StateSample, _stitch_resets
+from spinner_lab.analysis.pair import DEATH_WINDOW_S, PairSeries, analyze_pair
+from spinner_lab.analysis.states import StateSample, _stitch_resets
 
 MODES = ("unknown", "in-phase", "anti-phase", "intermediate", "drift", "amplitude-death")
 """Mode names in the order of SyncState's MODE_* codes (0 = unknown: too few frames yet)."""
@@ -43,7 +44,7 @@ class SyncThresholds:
     ``tail_fraction``: the part of the record the drift test and the slope use.
     """
 
-    mode_tolerance_rad: float = math.pi / 12.0
+    mode_tolerance_rad: float = MODE_TOLERANCE_RAD
     death_fraction: float = DEATH_FRACTION
     death_window_s: float = DEATH_WINDOW_S
     tail_fraction: float = 0.5
@@ -131,7 +132,7 @@ class PairRecord:
     def add(self, sample: StateSample) -> bool:
         """Append a frame; True when it was usable."""
         a, b = (sample.spinners.get(i) for i in self.spinner_ids)
-        if a is None or b is None or STATUS_LOST in (a[2], b[2]) \
+        if a is None or b is None or SpinnerStatus.LOST in (a[2], b[2]) \
                 or not all(math.isfinite(v) for v in (a[0], a[1], b[0], b[1])):
             self.skipped += 1
             return False

@@ -20,24 +20,13 @@ from spinner_common.node_utils import (
     diagnostic_status,
     ns_to_stamp,
     run_node,
-    stamp_to_ns,
 )
 from std_msgs.msg import Header
 
 from spinner_interfaces.msg import SpinnerStateArray, SyncState
+from spinner_lab.analysis.session import state_sample
 from spinner_lab.live.node_params import SYNC_MONITOR_PARAMS
 from spinner_lab.live.sync_monitor import SyncEstimate, SyncMonitor, SyncThresholds
-from spinner_lab.session_analysis import StateSample
-
-
-def to_sample(msg: SpinnerStateArray) -> StateSample:
-    """The analysis' view of one frame."""
-    return StateSample(
-        stamp_to_ns(msg.header.stamp),
-        {int(s.id): (float(s.theta_rad), float(s.omega_rad_s), int(s.status), bool(s.unwrap_reset))
-         for s in msg.spinners},
-        {int(s.id): str(s.design) for s in msg.spinners},
-    )
 
 
 def to_message(est: SyncEstimate, frame_id: str) -> SyncState:
@@ -76,7 +65,7 @@ class SyncMonitorNode(Node):
         self.last: SyncEstimate | None = None
 
     def on_state(self, msg: SpinnerStateArray) -> None:
-        est = self.monitor.add(to_sample(msg))
+        est = self.monitor.add(state_sample(msg))
         if est is not None:
             self.last = est
             self.pub.publish(to_message(est, msg.header.frame_id))

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..run_config import from_dict
+from ..run_config import spinners_of
 from ..session import SessionReader
 from .pair import PairSeries, TrackingError
 from .states import StateSample, pair_from_states, truth_error
@@ -59,20 +59,19 @@ def run_free_speed(run_yaml: Path | None, warnings: list[str]) -> float | None:
     """Mean |free speed| (rad/s) of the spinners of the run description in ``run_yaml``; None if unknown.
 
     ``spinner-lab run`` writes the description under ``run:`` (beside the software
-    version); a bare run description is read as well. It is read by the run's own
-    parser (:func:`spinner_lab.run_config.from_dict`), so a spinner without a free
-    speed has the default the run used. Unreadable: a warning, and None.
+    version); a bare run description is read as well. The spinners are read by the
+    run's own reader (:func:`spinner_lab.run_config.spinners_of`), so a spinner without a
+    free speed has the default the run used. Unreadable: a warning, and None.
     """
     if run_yaml is None:
         return None
     try:
         doc = yaml.safe_load(run_yaml.read_text(encoding="utf-8"))
-        description = doc["run"] if isinstance(doc, dict) and isinstance(doc.get("run"), dict) else doc
-        spinners = from_dict(description or {}).spinners
+        spinners = spinners_of(doc if isinstance(doc, dict) and "run" in doc else {"run": doc or {}})
     except (OSError, yaml.YAMLError, ValueError, TypeError, AttributeError) as exc:
         warnings.append(f"{run_yaml}: no usable run description ({exc}); free speed unknown")
         return None
-    return float(np.mean([abs(s.free_speed_rad_s) for s in spinners]))
+    return float(np.mean([abs(s["free_speed_rad_s"]) for s in spinners]))
 
 
 def _find_topic(topics: dict, suffix: str) -> str | None:

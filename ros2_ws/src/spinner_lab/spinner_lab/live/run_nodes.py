@@ -6,14 +6,19 @@
 
 from __future__ import annotations
 
-from spinner_lab.live.view_spec import ViewSpec
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from spinner_lab.run_config import RunConfig
 
 
-def live_nodes(free_speeds_rad_s: list[float], px_per_mm: float, view: ViewSpec) -> dict[str, tuple[str, str, dict]]:
+def live_nodes(cfg: RunConfig) -> dict[str, tuple[str, str, dict]]:
     """{process name: (package, executable, parameters)} of the sync monitor and (if enabled) the view bridge."""
-    free = sum(abs(s) for s in free_speeds_rad_s) / len(free_speeds_rad_s) if free_speeds_rad_s else 0.0
-    nodes = {"sync_monitor": ("spinner_lab", "sync_monitor", {"free_speed_rad_s": float(free)})}
-    if view.enabled:
-        nodes["view_bridge"] = ("spinner_lab", "view_bridge", {"host": view.host, "port": view.port,
+    speeds = [abs(float(s["free_speed_rad_s"])) for s in cfg.description.get("spinners", [])]
+    nodes = {"sync_monitor": ("spinner_lab", "sync_monitor",
+                              {"free_speed_rad_s": sum(speeds) / len(speeds) if speeds else 0.0})}
+    if cfg.view.enabled:
+        px_per_mm = cfg.sim_params.get("px_per_mm") or cfg.tracker_params.get("px_per_mm") or 12.0
+        nodes["view_bridge"] = ("spinner_lab", "view_bridge", {"host": cfg.view.host, "port": cfg.view.port,
                                                                "px_per_mm": float(px_per_mm)})
     return nodes

@@ -2,7 +2,9 @@
 
 Subscribes ``spinners/state`` (SpinnerStateArray); publishes ``sync/state``
 (SyncState, one per usable frame, stamped with the frame's stamp) and
-``diagnostics`` (1 Hz, the mode and since when). All computing is
+``diagnostics`` (1 Hz wall, the mode and since when, stamped with the last frame's
+stamp). It runs on wall time even in a simulated run: it needs no clock but the
+frames' stamps, so it does not follow the fast ``/clock``. All computing is
 :class:`spinner_lab.live.sync_monitor.SyncMonitor`; this module translates.
 """
 
@@ -12,6 +14,7 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from spinner_common.node_utils import (
     DATA_QOS_DEPTH,
     DIAG_OK,
@@ -49,6 +52,8 @@ class SyncMonitorNode(Node):
     def __init__(self) -> None:
         super().__init__("sync_monitor")
         v = declare_parameters(self, SYNC_MONITOR_PARAMS)
+        if self.get_parameter("use_sim_time").value:  # the frames' stamps are the run's time: no /clock needed
+            self.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, False)])
         ids = [int(i) for i in v["spinner_ids"]]
         if ids != [0] and (len(ids) != 2 or ids[0] == ids[1]):
             raise ValueError(f"spinner_ids must be two different ids or [0], got {ids}")
@@ -72,7 +77,8 @@ class SyncMonitorNode(Node):
 
     def publish_diagnostics(self) -> None:
         est = self.last
-        arr = DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()))
+        stamp = ns_to_stamp(self.last.stamp_ns) if self.last is not None else self.get_clock().now().to_msg()
+        arr = DiagnosticArray(header=Header(stamp=stamp))
         if est is None:
             level, text, values = DIAG_WARN, "no usable frame yet", {}
         else:

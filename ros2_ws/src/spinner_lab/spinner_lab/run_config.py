@@ -29,6 +29,7 @@ import yaml
 from spinner_common.params import ConfigError, ParamSpec, checked_value
 
 from shaker_bridge import run_section as shaker_section
+from spinner_lab.live.view_spec import ViewSpec
 from spinner_sim import run_section as sim_section
 from spinner_tracker import run_section as tracker_section
 
@@ -43,7 +44,7 @@ RUN_PARAMS = (
 """The run's own top-level keys (besides ``record``)."""
 
 NODE_SECTIONS = (*shaker_section.SECTIONS, *sim_section.SECTIONS, *tracker_section.SECTIONS)
-TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", *NODE_SECTIONS)
+TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", "view", *NODE_SECTIONS)
 
 
 def default_run_path() -> Path:
@@ -77,6 +78,7 @@ class RunConfig:
     shaker_params: dict[str, Any] = field(default_factory=dict)
     sim_params: dict[str, Any] = field(default_factory=dict)
     tracker_params: dict[str, Any] = field(default_factory=dict)
+    view: ViewSpec = field(default_factory=ViewSpec)
 
     @property
     def measures_frames(self) -> bool:
@@ -89,7 +91,8 @@ class RunConfig:
         return {"name": self.name, "mode": self.mode, "duration_s": self.duration_s, "settle_s": self.settle_s,
                 **self.description,
                 "record": {"topics": rec.topics if isinstance(rec.topics, str) else list(rec.topics),
-                           "exclude": list(rec.exclude)}}
+                           "exclude": list(rec.exclude)},
+                "view": {"enabled": self.view.enabled, "host": self.view.host, "port": self.view.port}}
 
 
 def _record(raw: Any, problems: list[str]) -> RecordSpec:
@@ -127,6 +130,11 @@ def from_dict(raw: Any) -> RunConfig:
         problems += [problem] if problem else []
         own[spec.name] = spec.default if problem else value
     record = _record(raw.get("record"), problems)
+    try:
+        view = ViewSpec.from_dict(raw.get("view"))
+    except ValueError as exc:
+        problems.append(str(exc))
+        view = ViewSpec()
     description = {k: v for k, v in raw.items() if k in NODE_SECTIONS}
     try:
         description["spinners"] = sim_section.spinners_of(raw)
@@ -145,7 +153,7 @@ def from_dict(raw: Any) -> RunConfig:
         raise ConfigError(problems)
     return RunConfig(name=own["name"], mode=own["mode"], duration_s=own["duration_s"], settle_s=own["settle_s"],
                      record=record, description=description, shaker_params=node_params["shaker"],
-                     sim_params=node_params["sim"], tracker_params=node_params["tracker"])
+                     sim_params=node_params["sim"], tracker_params=node_params["tracker"], view=view)
 
 
 def load(path: Path | None = None) -> RunConfig:

@@ -19,6 +19,9 @@ import numpy as np
 
 from spinner_lab.plans.step_analysis import PairSamples
 
+EVENTS_DEPTH = 1000
+"""plan/events kept for late subscribers (a plan's marks: a few per step)."""
+
 BUFFER_SAMPLES = 200_000
 """Pair states kept (a day at 3 fps)."""
 
@@ -43,6 +46,7 @@ class RosLink:
     def __init__(self, node_name: str = "plan") -> None:
         import rclpy
         from rclpy.executors import MultiThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
         from std_srvs.srv import Trigger
@@ -63,7 +67,10 @@ class RosLink:
         self._statuses: tuple[int, ...] = ()
         self.node.create_subscription(ShakerState, "shaker/state", self._on_shaker, 10)
         self.node.create_subscription(SpinnerStateArray, "spinners/state", self._on_pair, 100)
-        self._events = self.node.create_publisher(String, "plan/events", 100)
+        # transient local: a recorder that discovers the topic late still gets every mark
+        events_qos = QoSProfile(depth=EVENTS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._events = self.node.create_publisher(String, "plan/events", events_qos)
         self._clients = {
             "set_drive": self.node.create_client(SetDrive, "shaker/set_drive"),
             "stop": self.node.create_client(Trigger, "shaker/stop"),
@@ -151,7 +158,10 @@ class RosLink:
             raise ValueError(f"sim/reset refused: {resp.message}")
 
     def close(self) -> None:
-        """Stop the executor and shut this process's rclpy context down."""
+        """Wait until the plan's marks are delivered, stop the executor, shut this process's rclpy context down."""
+        from rclpy.duration import Duration
+
+        self._events.wait_for_all_acked(Duration(seconds=5.0))
         self._executor.shutdown(timeout_sec=2.0)
         self.node.destroy_node()
         self._context.try_shutdown()

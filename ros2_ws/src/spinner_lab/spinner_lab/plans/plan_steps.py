@@ -25,7 +25,8 @@ POLL_S = 0.5
 """Wall seconds between looks at the pair while settling and holding."""
 
 REFERENCE_SAMPLES = 10
-"""Samples at the start of a step whose mean |speed| is the step's reference (for amplitude death)."""
+"""Samples at the start of a step whose mean |speed| is the step's reference (for amplitude death); also the
+fewest samples a hold has (a speed transient, e.g. after a shaker fault, must not end it at once)."""
 
 
 @dataclass
@@ -87,8 +88,8 @@ def _settle_and_hold(index: int, step: dict[str, Any], link: RosLink, start: flo
                         "settled": ok})
     while True:
         hold = link.samples(since_s=hold_start)
-        if hold.revolutions() >= step["hold_revolutions"] or (
-                hold.t_s.size and hold.t_s[-1] - hold_start > step["hold_timeout_s"]):
+        if hold.t_s.size >= REFERENCE_SAMPLES and (hold.revolutions() >= step["hold_revolutions"]
+                                                   or hold.t_s[-1] - hold_start > step["hold_timeout_s"]):
             return reference, ok, hold_start, hold
         progress("holding", {"index": index, "label": label, "phase_rad": current_phase_rad(hold),
                              "fraction": hold.revolutions() / step["hold_revolutions"]})
@@ -127,7 +128,7 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
         start = link.now_s()
         link.publish_event({"event": "step_restart", "index": index, "label": label, "run_time_s": start})
     reference, ok, hold_start, hold = outcome
-    result = step_result(hold.first_revolutions(step["hold_revolutions"]), reference)
+    result = step_result(hold.first_revolutions(step["hold_revolutions"], min_samples=REFERENCE_SAMPLES), reference)
     values = {"index": index, "label": label, "frequency_hz": step["frequency_hz"], "gamma_g": step["gamma_g"],
               "displacement_mm": step["displacement_mm"],
               "initial_phase_rad": step["initial_phase_rad"] if step["reset_phase"] else math.nan,

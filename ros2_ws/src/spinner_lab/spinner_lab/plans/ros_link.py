@@ -63,7 +63,7 @@ class RosLink:
         self._rows: deque[tuple[float, float, float, float, float]] = deque(maxlen=BUFFER_SAMPLES)
         self._lost = False
         self.interruptions = 0
-        """Suspensions so far (the suspenders count them; a step restarts its settling after one)."""
+        """Suspensions cleared so far (the suspenders count them; a step restarts its settling after one)."""
         self._statuses: tuple[int, ...] = ()
         self.node.create_subscription(ShakerState, "shaker/state", self._on_shaker, 10)
         self.node.create_subscription(SpinnerStateArray, "spinners/state", self._on_pair, 100)

@@ -37,13 +37,13 @@ class PairSamples:
         """Mean |speed| of both spinners, rad/s (0 without samples)."""
         return float(np.mean(np.abs(self.omega_rad_s))) if self.t_s.size else 0.0
 
-    def first_revolutions(self, n: float) -> PairSamples:
-        """The samples up to (and including) the one where ``n`` revolutions are complete."""
+    def first_revolutions(self, n: float, min_samples: int = 4) -> PairSamples:
+        """The samples up to (and including) the one where ``n`` revolutions are complete (at least ``min_samples``)."""
         if self.t_s.size < 2:
             return self
         speed = np.mean(np.abs(self.omega_rad_s), axis=1)
         turned = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(self.t_s))]) / (2 * math.pi)
-        end = int(np.searchsorted(turned, n)) + 1
+        end = max(min_samples, int(np.searchsorted(turned, n)) + 1)
         return PairSamples(self.t_s[:end], self.theta_rad[:end], self.omega_rad_s[:end])
 
     def revolutions(self) -> float:

@@ -79,7 +79,7 @@ def install_suspenders(RE, link: RosLink, settings: dict[str, Any], request_stop
             for what, (flag, test) in conditions.items():
                 active = bool(test())
                 if active != flag.get():
-                    link.interruptions += int(active)
+                    link.interruptions += int(not active)  # counted when cleared: the plan is held until then
                     link.publish_event({"event": "suspended" if active else "cleared", "reason": what,
                                         "run_time_s": link.now_s()})
                 flag.put(active)

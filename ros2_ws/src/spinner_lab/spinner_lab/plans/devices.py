@@ -2,8 +2,8 @@
 
 - :class:`Shaker`: readable (state, frequency, target and measured gamma, fault) and settable:
   ``set(DriveSetpoint)`` calls ``shaker/set_drive`` and completes when the shaker HOLDS the new
-  set point (fails on FAULT, a refusal or the timeout); a 0 g set point calls ``shaker/stop``
-  and completes on IDLE.
+  set point (fails on a refusal or the timeout; through a FAULT it keeps waiting: the
+  suspenders hold the plan); a 0 g set point calls ``shaker/stop`` and completes on IDLE.
 - :class:`Pair`: readable measured pair (run time, one-revolution mean phase, mean speed, LOST).
 - :class:`SimReset`: settable; ``set(phi0_rad)`` resets the simulated spinners to (0, phi0).
 - :class:`OperatorPrompt`: settable; ``set(text)`` asks the operator and completes on Enter.
@@ -71,15 +71,21 @@ class Shaker(StandardReadable):
         stopping = value.gamma_g == 0.0
         if stopping:
             await loop.run_in_executor(None, self._link.stop_shaker)
-        else:
-            await loop.run_in_executor(None, self._link.set_drive, value.frequency_hz, value.gamma_g,
-                                       value.ramp_time_s)
         deadline = time.monotonic() + value.timeout_s
+        while not stopping:
+            try:
+                await loop.run_in_executor(None, self._link.set_drive, value.frequency_hz, value.gamma_g,
+                                           value.ramp_time_s)
+                break
+            except ValueError:  # refused: in a latched FAULT, wait for it to clear (the suspenders hold the plan)
+                s = self._link.shaker()
+                if s is None or s.state != "FAULT" or time.monotonic() > deadline:
+                    raise
+                await asyncio.sleep(PUMP_PERIOD_S)
         await asyncio.sleep(2 * PUMP_PERIOD_S)  # the state published after the request
         while True:
             s = self._link.shaker()
-            if s is not None and s.state == "FAULT":
-                raise RuntimeError(f"the shaker is in FAULT ({s.fault}) instead of holding {value}")
+            # a FAULT is the suspenders' to handle (the plan waits, then redoes this set); else the timeout ends it
             if s is not None and (s.state == "IDLE" if stopping else (
                     s.state == "HOLDING" and abs(s.frequency_hz - value.frequency_hz) < 1e-6
                     and abs(s.gamma_target_g - value.gamma_g) < 1e-6)):

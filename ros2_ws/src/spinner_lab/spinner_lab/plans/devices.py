@@ -77,9 +77,8 @@ class Shaker(StandardReadable):
                 await loop.run_in_executor(None, self._link.set_drive, value.frequency_hz, value.gamma_g,
                                            value.ramp_time_s)
                 break
-            except ValueError:  # refused: in a latched FAULT, wait for it to clear (the suspenders hold the plan)
-                s = self._link.shaker()
-                if s is None or s.state != "FAULT" or time.monotonic() > deadline:
+            except ValueError as exc:  # refused in a latched FAULT: retry until it clears (suspenders hold the plan)
+                if "fault" not in str(exc).lower() or time.monotonic() > deadline:
                     raise
                 await asyncio.sleep(PUMP_PERIOD_S)
         await asyncio.sleep(2 * PUMP_PERIOD_S)  # the state published after the request

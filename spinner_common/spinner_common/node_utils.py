@@ -17,6 +17,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from spinner_common.lifeline import die_with_supervisor, supervisor_gone
 from spinner_common.params import ParamSpec
 from spinner_common.qos import DATA_QOS_DEPTH
 
@@ -26,6 +27,9 @@ DIAG_OK = DiagnosticStatus.OK
 DIAG_WARN = DiagnosticStatus.WARN
 DIAG_ERROR = DiagnosticStatus.ERROR
 DIAG_STALE = DiagnosticStatus.STALE
+
+ORPHAN_EXIT_S = 1.5
+"""Seconds an orphaned node (its supervisor died) may take for its clean shutdown before it exits hard."""
 
 
 def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
@@ -112,6 +116,16 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
     return list(argv[:i]), list(argv[i:])
 
 
+def _exit_hard_after(seconds: float) -> None:
+    """End this process with exit code 1 in ``seconds`` unless it has ended by then (a daemon timer)."""
+    import os
+    import threading
+
+    timer = threading.Timer(seconds, os._exit, (1,))
+    timer.daemon = True
+    timer.start()
+
+
 def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | None = None) -> int:
     """Start rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly; return the exit code.
 
@@ -119,6 +133,11 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     context in the middle of a callback; both signals raise KeyboardInterrupt in the
     spinning thread instead. A ValueError from the factory (bad parameters) is
     logged as a configuration error and gives exit code 2.
+
+    Started by a run's supervisor (:mod:`spinner_common.lifeline`), the node also ends
+    when the supervisor dies: SIGTERM from the kernel, or its own check of the parent
+    pid in every spin slice; an orphan that does not finish its clean shutdown within
+    :data:`ORPHAN_EXIT_S` exits hard (exit code 1).
     """
     import signal
 
@@ -129,6 +148,7 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _interrupt)
+    supervisor = die_with_supervisor()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = factory()
@@ -144,9 +164,14 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         # use_sim_time a stopped clock would otherwise leave the executor waiting forever
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.1)
+            if supervisor_gone(supervisor):
+                rclpy.logging.get_logger(logger_name).error(f"supervisor (pid {supervisor}) is gone: shutting down")
+                break
     except KeyboardInterrupt:
         pass
     finally:
+        if supervisor_gone(supervisor):
+            _exit_hard_after(ORPHAN_EXIT_S)
         close = getattr(node, "close", None)
         if callable(close):
             close()

@@ -5,6 +5,12 @@ its own log file. A process that exits on its own during the run (any exit code)
 is reported by name; stopping sends SIGINT (rclpy's clean shutdown), then
 SIGTERM, then SIGKILL, each after a grace period, in the reverse order of start
 (so that the recorder, started first, is stopped last and sees everything).
+
+No process outlives the supervisor: each gets SIGTERM from the kernel when the
+supervisor dies, even by SIGKILL (:func:`spinner_common.lifeline.parent_death_preexec`),
+and learns the supervisor's pid (``SPINNER_LAB_SUPERVISOR_PID``) to watch it itself.
+The parent-death signal follows the *thread* that started the process: start them
+from the thread that lives as long as the run (the main thread).
 """
 
 from __future__ import annotations
@@ -15,6 +21,8 @@ import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from spinner_common.lifeline import SUPERVISOR_PID_ENV, parent_death_preexec
 
 
 @dataclass(frozen=True)
@@ -45,7 +53,7 @@ class Supervisor:
         self._logs: dict[str, Path] = {}
 
     def start(self, spec: ProcessSpec) -> None:
-        """Start one process in its own process group (so Ctrl-C reaches only the supervisor)."""
+        """Start one process in its own process group (so Ctrl-C reaches only the supervisor), tied to this one."""
         if spec.name in self._procs:
             raise ValueError(f"process name {spec.name!r} is used twice")
         log_path = self.log_dir / f"{spec.name}.log"
@@ -55,8 +63,9 @@ class Supervisor:
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
-                env={**os.environ, **spec.env},
+                env={**os.environ, **spec.env, SUPERVISOR_PID_ENV: str(os.getpid())},
                 start_new_session=True,
+                preexec_fn=parent_death_preexec(os.getpid()),
             )
         self._logs[spec.name] = log_path
 

@@ -42,7 +42,7 @@ def core_rate(wall_s: float) -> float:
 
 
 def node_rate(wall_s: float) -> float:
-    """Simulated s per wall s of the node process, read from its clock topic."""
+    """Simulated s per wall s of the node process, read from its /clock topic."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
     exe = find_executable("spinner_sim", "sim_node")
@@ -52,7 +52,7 @@ def node_rate(wall_s: float) -> float:
     rclpy.init()
     node = Node("bench_clock")
     stamps: list[tuple[float, float]] = []
-    node.create_subscription(Clock, "clock", lambda m: stamps.append(
+    node.create_subscription(Clock, "/clock", lambda m: stamps.append(
         (time.monotonic(), m.clock.sec + m.clock.nanosec * 1e-9)), 100)
     try:
         deadline = time.monotonic() + 60.0

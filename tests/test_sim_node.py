@@ -29,8 +29,8 @@ def probe():
 def test_model_mode_publishes_states_and_truth_with_equal_stamps_faster_than_real_time(probe):
     probe.listen(SpinnerStateArray, "sim/spinners/state", 100)
     probe.listen(SpinnerStateArray, "sim/sim/ground_truth", 100)
-    probe.listen(Clock, "clock")
-    node = start_node("spinner_sim", "sim_node", "-r", "__ns:=/sim", "-r", "/sim/clock:=/clock",
+    probe.listen(Clock, "/clock")  # absolute: a namespace moves the rig's topics, not its clock
+    node = start_node("spinner_sim", "sim_node", "-r", "__ns:=/sim",
                       "-p", "output_mode:=model", "-p", "real_time_factor:=50.0", "-p", "publish_clock:=true",
                       "-p", "frame_rate_hz:=3.0")
     try:
@@ -55,7 +55,7 @@ def test_model_mode_publishes_states_and_truth_with_equal_stamps_faster_than_rea
     sim_span = stamps[-1] - stamps[0]
     wall_span = probe.recv_s["sim/spinners/state"][-1] - probe.recv_s["sim/spinners/state"][0]
     assert sim_span > 3 * wall_span
-    assert len(probe.msgs["clock"]) > len(states)
+    assert len(probe.msgs["/clock"]) > len(states)
     theta = np.array([[s.theta_rad for s in m.spinners] for m in states])
     assert np.all(np.diff(theta, axis=0) > 0)  # both spinners rotate counter-clockwise
 

@@ -1,10 +1,11 @@
 """spinner_sim node: the simulated rig, publishing exactly what the hardware publishes.
 
-Topics (relative names): publishes ``camera/image_raw`` (sensor_msgs/Image mono8),
-``camera/image_raw/compressed`` (PNG, optional), ``camera/camera_info`` (camera
-mode), ``spinners/state`` (model mode), ``sim/ground_truth``, ``diagnostics`` and,
-when faster than real time, ``clock``; subscribes ``shaker/state``; service
-``sim/reset``. All model and rendering logic is in :mod:`spinner_sim.rig` and
+Topics (relative names, moved by a namespace): publishes ``camera/image_raw``
+(sensor_msgs/Image mono8), ``camera/image_raw/compressed`` (PNG, optional),
+``camera/camera_info`` (camera mode), ``spinners/state`` (model mode),
+``sim/ground_truth``, ``diagnostics`` and, when faster than real time, ``/clock``
+(absolute, where rclpy's time source listens, so a namespace does not move it);
+subscribes ``shaker/state``; service ``sim/reset``. All model and rendering logic is in :mod:`spinner_sim.rig` and
 :mod:`spinner_sim.render`; this module only translates to and from ROS.
 
 Time: simulated time starts at the wall-clock time the node started (so recordings
@@ -62,7 +63,7 @@ PARAMS = [
     ParamSpec("gamma_ref_g", 1.6, "acceleration at which free_speeds_rad_s hold, g", 0.01, 10.0),
     ParamSpec("free_speed_exponent", 2.0, "free speed ~ (gamma/gamma_ref)^exponent (assumption)", 0.0, 6.0),
     ParamSpec("real_time_factor", 1.0, "simulated seconds per wall second", 0.01, 1000.0),
-    ParamSpec("publish_clock", False, "publish the simulated time on clock (for use_sim_time graphs)"),
+    ParamSpec("publish_clock", False, "publish the simulated time on /clock (for use_sim_time graphs)"),
     ParamSpec("start_delay_s", 0.0, "wall seconds to wait before the simulated clock starts", 0.0, 600.0),
     ParamSpec("wait_for_subscribers", [""], "topics that must each have a subscriber (e.g. the recorder's, the "
               "tracker's) before the simulated clock starts, so that nothing of the run is missed"),
@@ -130,7 +131,7 @@ class SimNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.pub_clock = None
         if self.v["publish_clock"]:
-            self.pub_clock = self.create_publisher(ClockMsg, "clock", QoSProfile(
+            self.pub_clock = self.create_publisher(ClockMsg, "/clock", QoSProfile(
                 depth=DATA_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(ShakerState, "shaker/state", self.on_shaker, 10)
         self.create_service(ResetSim, "sim/reset", self.on_reset)

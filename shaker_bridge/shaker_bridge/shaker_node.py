@@ -6,7 +6,11 @@ default 0.05 s blocks), ``shaker/accel`` (AccelBlock, raw calibrated samples in
 (SetDrive, validated: refused with the reason), ``shaker/stop`` and
 ``shaker/reset_fault`` (std_srvs/Trigger); subscribes ``shaker/heartbeat``
 (std_msgs/Empty): with ``heartbeat_timeout_s`` > 0 the drive is cut when neither a
-heartbeat nor a command arrives in time (loss of the ROS side).
+heartbeat nor a command arrives in time (loss of the ROS side). A supervised run sets
+``autostart_on_heartbeat``: the drive ramps up at the first heartbeat, not before.
+With the sim backend on simulated time a heartbeat counts at the node clock's time
+when it is handled, so a node that falls behind and catches up in one go does not
+see a gap that its supervisor never left.
 
 Timing: the ``sim`` backend is stepped by a timer on the node clock, so with
 ``use_sim_time`` it runs on the simulated clock, as fast as that goes. A hardware
@@ -64,6 +68,7 @@ PARAMS = [
     ParamSpec("gamma_g", 1.6, "peak acceleration set point at start-up, g", 0.0, 5.0),
     ParamSpec("ramp_g_s", 0.2, "set-point ramp rate, g/s", 0.001, 5.0),
     ParamSpec("autostart", False, "ramp to gamma_g at start-up (else wait for shaker/set_drive)"),
+    ParamSpec("autostart_on_heartbeat", False, "ramp to gamma_g at the first shaker/heartbeat (a supervised start)"),
     ParamSpec("ceiling_g", 3.0, "user ceiling on the acceleration, g (the Faraday margin may be lower)", 0.0, 10.0),
     ParamSpec("margin", 0.85, "fraction of the Faraday threshold the ceiling stays below", 0.1, 1.0),
     ParamSpec("faraday_table_file", "", "CSV of the fluid's Faraday threshold by frequency ('' = shipped)"),
@@ -128,7 +133,12 @@ class ShakerNode(Node):
         self.create_service(SetDrive, "shaker/set_drive", self.on_set_drive)
         self.create_service(Trigger, "shaker/stop", self.on_stop)
         self.create_service(Trigger, "shaker/reset_fault", self.on_reset_fault)
-        self.create_subscription(Empty, "shaker/heartbeat", lambda _msg: self.controller.heartbeat(), 10)
+        self.create_subscription(Empty, "shaker/heartbeat", self.on_heartbeat, 10)
+        self._awaiting_heartbeat = bool(v["autostart_on_heartbeat"] and not v["autostart"] and v["gamma_g"] > 0)
+        if self._awaiting_heartbeat:  # a set point that would be refused at the first heartbeat is refused now
+            ok, reason = self.controller.config.ceiling.check_setpoint(v["frequency_hz"], v["gamma_g"])
+            if not (ok and self.controller.config.drive_map.covers(v["frequency_hz"])):
+                raise ValueError(f"start-up set point refused: {reason if not ok else 'outside the drive map'}")
         self._lock = threading.Lock()
         self._accel: list[np.ndarray] = []
         self._drive: list[np.ndarray] = []
@@ -141,8 +151,8 @@ class ShakerNode(Node):
             if not ok:
                 raise ValueError(f"start-up set point refused: {reason}")
         self._stop = threading.Event()
+        self._clock_start_ns: int | None = None
         if v["backend"] == "sim":
-            self._clock_start_ns: int | None = None
             self.create_timer(v["block_s"], self._sim_tick)
         else:
             self._thread = threading.Thread(target=self._hardware_loop, daemon=True)
@@ -152,6 +162,18 @@ class ShakerNode(Node):
                                f"{self._ceiling_g(v['frequency_hz']):.3f} g")
 
     # --- commands --------------------------------------------------------------------------
+    def on_heartbeat(self, _msg: Empty) -> None:
+        """A supervisor's heartbeat: keeps the drive alive; the first one starts it if asked to."""
+        with self._lock:
+            if self._awaiting_heartbeat:
+                self._awaiting_heartbeat = False
+                ok, reason = self.controller.set_drive(self.v["frequency_hz"], self.v["gamma_g"], self.v["ramp_g_s"])
+                (self.get_logger().info if ok else self.get_logger().error)(f"first heartbeat: set point {reason}")
+            t_s = None
+            if self._clock_start_ns is not None:  # sim backend: the sample clock follows the node clock
+                t_s = max(self.controller.t_s, (self.get_clock().now().nanoseconds - self._clock_start_ns) / 1e9)
+            self.controller.heartbeat(t_s)
+
     def on_set_drive(self, req: SetDrive.Request, resp: SetDrive.Response) -> SetDrive.Response:
         with self._lock:
             ramp = None  # the configured rate, unless a ramp time is asked for

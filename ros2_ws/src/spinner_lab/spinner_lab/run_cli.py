@@ -6,6 +6,13 @@ their parameter files, shows progress in simulated (or wall) time, and stops
 everything cleanly at the end, on Ctrl-C or SIGTERM, or as soon as any node dies
 (naming it). Then the session analysis writes its plot into the session. The last
 line printed is the session directory.
+
+The run owns its ROS graph (:mod:`spinner_lab.isolation`): it claims a domain before
+anything starts (refusing, with the nodes named, one that another lab graph uses),
+every node inherits it, and a foreign publisher on a recorded topic is flagged
+while running (:mod:`spinner_lab.graph_watch`). Exit status: 0 a complete run,
+1 an incomplete one (a node died, a signal, no clock), 2 refused before starting,
+3 complete but a node outside the run published on a recorded topic.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ import yaml
 from spinner_common.verbs import CliError, Verb
 
 from spinner_lab import __version__
+from spinner_lab.isolation import DomainClaim, RunGraph, choose_graph, ros_environment, write_graph_record
 from spinner_lab.run_config import RunConfig, from_dict, load
 from spinner_lab.run_nodes import process_specs, resolve_executables
 from spinner_lab.supervisor import Supervisor
@@ -29,70 +37,70 @@ DRAIN_S = 1.0
 """Wall seconds between stopping one node and the next (sources first, recorder last), so the
 last frames still get measured and recorded."""
 
+EXIT_INCOMPLETE = 1
+EXIT_FOREIGN_PUBLISHERS = 3
+
 
 def default_session_dir(cfg: RunConfig) -> Path:
     """``runs/<YYYYmmdd-HHMMSS>_<name>`` under the current directory."""
     return Path("runs") / f"{datetime.now().strftime('%Y%m%d-%H%M%S')}_{cfg.name}"
 
 
-class ClockWatcher:
-    """Reads the run's time: the `clock` topic in simulation, the wall clock on hardware."""
-
-    def __init__(self, sim: bool) -> None:
-        self.sim = sim
-        self._t0_wall = time.monotonic()
-        self._first_ns: int | None = None
-        self._last_ns: int | None = None
-        self._node = None
-        if sim:
-            import rclpy
-            from rclpy.qos import QoSProfile, ReliabilityPolicy
-            from rclpy.signals import SignalHandlerOptions
-            from rosgraph_msgs.msg import Clock
-
-            rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # the run handles signals
-            self._node = rclpy.create_node("run_progress")
-            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-            self._node.create_subscription(Clock, "clock", self._on_clock, qos)
-
-    def _on_clock(self, msg) -> None:
-        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-        if self._first_ns is None:
-            self._first_ns = ns
-        self._last_ns = ns
-
-    def elapsed_s(self) -> float | None:
-        """Run time elapsed, s (None until the simulated clock has started)."""
-        if not self.sim:
-            return time.monotonic() - self._t0_wall
-        import rclpy
-
-        rclpy.spin_once(self._node, timeout_sec=0.1)
-        if self._first_ns is None:
-            return None
-        return (self._last_ns - self._first_ns) / 1e9
-
-    def close(self) -> None:
-        """Release the ROS node, if any."""
-        if self._node is not None:
-            import rclpy
-
-            self._node.destroy_node()
-            rclpy.try_shutdown()
+def create_unique_dir(path: Path) -> Path:
+    """Create ``path``, or ``path_2``, ``path_3``, ... if taken (two runs started in the same second)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for n in range(1, 1000):
+        candidate = path if n == 1 else path.with_name(f"{path.name}_{n}")
+        try:
+            candidate.mkdir()
+            return candidate
+        except FileExistsError:
+            continue
+    raise CliError(f"cannot create a session directory next to {path}")
 
 
-def _write_session_description(session: Path, cfg: RunConfig) -> None:
+def claim_run_graph(cfg: RunConfig, note: str) -> tuple[RunGraph, DomainClaim]:
+    """Choose and claim the run's ROS domain, probing it over DDS (GraphBusy if it cannot be used)."""
+    from spinner_lab.graph_watch import probe_domain
+
+    return choose_graph(cfg.ros, cfg.mode, probe_domain, note)
+
+
+def _write_session_description(session: Path, cfg: RunConfig, graph: RunGraph | None = None) -> None:
     description = {"software_version": __version__, "python": sys.version.split()[0], "run": cfg.to_dict()}
+    if graph is not None:
+        description["ros_graph"] = graph.to_dict()  # the domain used (also in graph.yaml)
     (session / "run.yaml").write_text(yaml.safe_dump(description, sort_keys=False))
 
 
-def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0) -> int:
-    """Run the whole session; 0 on a complete run, 1 if a node died or it was interrupted."""
+def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0, graph: RunGraph | None = None) -> int:
+    """Run the whole session on ``graph`` (claimed here if None); the exit status (module doc)."""
+    claim = None
+    if graph is None:
+        graph, claim = claim_run_graph(cfg, str(session))
+    try:
+        with ros_environment(graph):
+            return _run_on_graph(cfg, session, graph, start_timeout_s)
+    finally:
+        if claim is not None:
+            claim.release()
+
+
+def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_s: float) -> int:
     from tqdm import tqdm
 
+    from spinner_lab.graph_watch import MONITOR_NODE, RunMonitor, recorded_topic_filter
+
     session.mkdir(parents=True, exist_ok=True)
-    _write_session_description(session, cfg)
+    _write_session_description(session, cfg, graph)
     specs = process_specs(cfg, session)
+    run_nodes = [spec.name for spec in specs]
+    node_names = [f"/{name}" for name in [*run_nodes, MONITOR_NODE]]
+    write_graph_record(session, graph, node_names)
+    print(f"spinner-lab run: {graph.describe()}", file=sys.stderr)
+    if graph.others_seen:
+        print(f"spinner-lab run: note: already on the domain (not lab nodes): {', '.join(graph.others_seen)}",
+              file=sys.stderr)
     supervisor = Supervisor(session / "logs")
     stop_reason: list[str] = []
 
@@ -106,7 +114,8 @@ def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0) ->
     try:
         for spec in specs:
             supervisor.start(spec)
-        watcher = ClockWatcher(sim=cfg.mode == "sim")
+        watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, recorded_topic_filter(cfg.record.topics,
+                                                                                      cfg.record.exclude))
         started = time.monotonic()
         unit = "sim s" if cfg.mode == "sim" else "s"
         with tqdm(total=round(total_s, 1), unit=unit, desc=f"run {cfg.name}", file=sys.stderr, mininterval=0.5,
@@ -117,33 +126,47 @@ def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0) ->
                     d = dead[0]
                     print(f"spinner-lab run: node '{d.name}' exited with code {d.returncode}; stopping the run.\n"
                           f"--- last lines of {session / 'logs' / (d.name + '.log')}:\n{d.log_tail}", file=sys.stderr)
-                    status = 1
+                    if d.name == "recorder":
+                        print(f"spinner-lab run: `spinner-lab recover {session / 'bag'}` keeps what was written",
+                              file=sys.stderr)
+                    status = EXIT_INCOMPLETE
                     break
                 elapsed = watcher.elapsed_s()
+                for f in watcher.new_foreign():
+                    bar.write(f"spinner-lab run: WARNING: a node that is not part of the run publishes on a "
+                              f"recorded topic: {f.describe()}", file=sys.stderr)
+                    write_graph_record(session, graph, node_names, watcher.foreign(), sorted(watcher.foreign_nodes))
                 if elapsed is None:
                     if time.monotonic() - started > start_timeout_s:
                         print(f"spinner-lab run: no simulated clock after {start_timeout_s:.0f} s; stopping.",
                               file=sys.stderr)
-                        status = 1
+                        status = EXIT_INCOMPLETE
                         break
                     continue
                 bar.update(max(0.0, min(round(elapsed, 1), bar.total) - bar.n))
                 if elapsed >= total_s:
                     break
-                if cfg.mode != "sim":
-                    time.sleep(0.2)
         if stop_reason:
             print(f"spinner-lab run: {stop_reason[0]}; stopping every node cleanly.", file=sys.stderr)
-            status = 1
+            status = EXIT_INCOMPLETE
     finally:
         if watcher is not None:
-            watcher.close()
+            watcher.stopping = True  # the shaker keeps its heartbeat until it is stopped
         codes = supervisor.stop_all(drain_s=DRAIN_S)
+        if watcher is not None:
+            watcher.close()
+            write_graph_record(session, graph, node_names, watcher.foreign(), sorted(watcher.foreign_nodes))
         for s, handler in old.items():
             signal.signal(s, handler)
     bad = {n: c for n, c in codes.items() if c not in (0, -2, 130) and status == 0}
     if bad:
         print(f"spinner-lab run: nodes ended with errors at shutdown: {bad}", file=sys.stderr)
+    foreign = watcher.foreign() if watcher is not None else []
+    if foreign:
+        print(f"spinner-lab run: the graph was not the run's own: {'; '.join(f.describe() for f in foreign)} "
+              f"(see {session / 'graph.yaml'})", file=sys.stderr)
+        if status == 0:
+            status = EXIT_FOREIGN_PUBLISHERS
     return status
 
 
@@ -165,10 +188,15 @@ class RunVerb(Verb):
             if session.exists() and any(session.iterdir()):
                 raise CliError(f"session directory {session} exists and is not empty")
             resolve_executables(cfg)  # a missing executable fails before anything starts
-        except (ValueError, FileNotFoundError) as exc:
+            graph, claim = claim_run_graph(cfg, str(session))  # GraphBusy names what is in the way
+        except (ValueError, FileNotFoundError) as exc:  # GraphBusy is a ValueError
             raise CliError(str(exc)) from None
-        status = run_session(cfg, session)
-        if status == 0 and not args.no_analysis:
+        try:
+            session = session if args.out else create_unique_dir(session)
+            status = run_session(cfg, session, graph=graph)
+        finally:
+            claim.release()
+        if status in (0, EXIT_FOREIGN_PUBLISHERS) and not args.no_analysis:
             from spinner_lab.session_analysis import analyze_session
 
             try:

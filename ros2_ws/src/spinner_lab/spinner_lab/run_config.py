@@ -15,6 +15,8 @@ from typing import Any
 
 import yaml
 
+from spinner_lab.isolation import RosSpec, parse_ros_section
+
 MODES = ("sim", "hardware")
 SIM_OUTPUTS = ("camera", "model")
 DESIGNS = ("main", "phase_lock", "phase_drift")
@@ -96,6 +98,7 @@ class RunConfig:
     seed: int = 1
     camera: CameraSpec = field(default_factory=CameraSpec)
     record: RecordSpec = field(default_factory=RecordSpec)
+    ros: RosSpec = field(default_factory=RosSpec)  # the run's ROS graph (spinner_lab.isolation)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (YAML-ready) in the file's layout."""
@@ -105,6 +108,7 @@ class RunConfig:
         rec = d["record"]
         rec["topics"] = rec["topics"] if isinstance(rec["topics"], str) else list(rec["topics"])
         rec["exclude"] = list(rec["exclude"])
+        d["ros"]["static_peers"] = list(d["ros"]["static_peers"])
         return d
 
 
@@ -147,7 +151,8 @@ def from_dict(raw: dict[str, Any]) -> RunConfig:
     """Validate a parsed run description."""
     if not isinstance(raw, dict):
         raise ValueError(f"a run description must be a mapping, got {type(raw).__name__}")
-    top = {"name", "mode", "duration_s", "settle_s", "real_time_factor", "drive", "spinners", "sim", "camera", "record"}
+    top = {"name", "mode", "duration_s", "settle_s", "real_time_factor", "drive", "spinners", "sim", "camera", "record",
+           "ros"}
     unknown = set(raw) - top
     if unknown:
         raise ValueError(f"unknown keys {sorted(unknown)} (allowed: {sorted(top)})")
@@ -204,6 +209,7 @@ def from_dict(raw: dict[str, Any]) -> RunConfig:
         seed=int(_num("sim.seed", s.get("seed", 1), 0)),
         camera=camera,
         record=RecordSpec(topics=topics if topics == "all" else tuple(topics), exclude=tuple(r.get("exclude") or ())),
+        ros=parse_ros_section(raw.get("ros")),
     )
 
 

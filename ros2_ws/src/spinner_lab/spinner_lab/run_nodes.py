@@ -106,6 +106,24 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
     return nodes
 
 
+HEARTBEAT_TIMEOUT_S = 0.3
+"""Wall seconds without the run's heartbeat after which the shaker cuts its drive (abort taper 0.02 s and
+one block of DAQ latency later it is at zero: within 0.5 s of the last heartbeat)."""
+
+
+def supervised_parameters(name: str, cfg: RunConfig) -> dict[str, Any]:
+    """Parameters a run adds to a node because the run supervises it.
+
+    The shaker takes the supervisor's ``shaker/heartbeat``: it starts its drive at the first
+    one and cuts it after :data:`HEARTBEAT_TIMEOUT_S` without one (counted on the node's
+    clock, so in simulation the timeout is that many wall seconds at the real-time factor).
+    """
+    if name != "shaker":
+        return {}
+    scale = cfg.real_time_factor if cfg.mode == "sim" else 1.0
+    return {"autostart": False, "autostart_on_heartbeat": True, "heartbeat_timeout_s": HEARTBEAT_TIMEOUT_S * scale}
+
+
 def resolve_executables(cfg: RunConfig) -> dict[str, Path]:
     """The executable of every node of the run (FileNotFoundError naming a missing one)."""
     return {name: find_executable(pkg, exe) for name, (pkg, exe, _) in node_parameters(cfg).items()}
@@ -117,6 +135,7 @@ def process_specs(cfg: RunConfig, session_dir: Path) -> list[ProcessSpec]:
     sim_time = ["-p", "use_sim_time:=true"] if cfg.mode == "sim" else []
     executables = resolve_executables(cfg)
     for name, (_package, _executable, params) in node_parameters(cfg).items():
+        params = {**params, **supervised_parameters(name, cfg)}
         node_name = f"{name}"
         pfile = write_params(session_dir / "params" / f"{name}.yaml", node_name, params)
         argv = [str(executables[name])]

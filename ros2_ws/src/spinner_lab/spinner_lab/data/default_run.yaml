@@ -29,3 +29,6 @@ camera:
 record:
   topics: all                  # all | list of topic names
   exclude: ['^/camera/image_raw$']  # regular expressions; the lossless PNG copy is recorded instead
+ros:
+  domain_id: auto              # auto: a free private ROS domain (sim default) | 0..232
+  discovery_range: localhost   # localhost | subnet | off | system_default

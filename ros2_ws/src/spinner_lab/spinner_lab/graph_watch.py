@@ -1,0 +1,223 @@
+"""The run's own eyes on its ROS graph: the discovery probe and the supervisor's node.
+
+:func:`probe_domain` joins a domain for a short while (its own rclpy context) and
+lists the nodes it finds, for :func:`spinner_lab.isolation.choose_graph`.
+
+:class:`RunMonitor` is the supervisor's node ``run_supervisor`` on the run's domain:
+
+- progress: the simulated time from ``/clock`` (the wall clock on hardware);
+- the shaker heartbeat: ``shaker/heartbeat`` (std_msgs/Empty) every
+  :data:`HEARTBEAT_PERIOD_S` from a thread, for as long as the supervisor's main
+  loop has run within :data:`LIVENESS_S` (or the run is stopping), so that a dead
+  or hung supervisor silences it and the shaker cuts its drive;
+- the graph watch, once a second: a publisher on a recorded topic from a node that
+  is not one of the run's (or a second node with a run node's name) is flagged
+  when seen twice in a row (a node of the run may briefly show without its name
+  while it starts), reported on ``diagnostics`` (ERROR, naming topic and node) and
+  kept for the session (:meth:`RunMonitor.foreign`). The ROS infrastructure topics
+  that every node publishes (``/rosout``, ``/parameter_events``) are not watched;
+  other nodes are listed as ``foreign_nodes``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as ClockMsg
+from spinner_common.node_utils import DIAG_ERROR, DIAG_OK, diagnostic_status
+from std_msgs.msg import Empty, Header
+
+from spinner_lab.isolation import ForeignPublisher, RunGraph, SeenNode, ros_environment
+
+PROBE_NODE = "spinner_lab_domain_probe"
+PROBE_S = 1.5
+"""Seconds the probe listens on a domain before calling it empty (localhost discovery takes ~0.2 s)."""
+
+MONITOR_NODE = "run_supervisor"
+HEARTBEAT_PERIOD_S = 0.05
+"""Wall seconds between two shaker heartbeats."""
+
+LIVENESS_S = 1.0
+"""The heartbeat stops when the supervisor's main loop has not run for this long (wall s)."""
+
+INFRASTRUCTURE_TOPICS = frozenset({"/rosout", "/parameter_events"})
+
+
+def _init_context(domain_id: int) -> Context:
+    context = Context()
+    rclpy.init(args=[], context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    return context
+
+
+def probe_domain(graph: RunGraph, duration_s: float = PROBE_S) -> list[SeenNode]:
+    """The nodes seen on ``graph``'s domain within ``duration_s`` (sooner if any shows), with their endpoints."""
+    with ros_environment(graph):  # the discovery range and peers are read at init
+        context = _init_context(graph.domain_id)
+    node = rclpy.create_node(PROBE_NODE, context=context, enable_rosout=False, start_parameter_services=False)
+    try:
+        end = time.monotonic() + duration_s
+        while True:
+            found = [(n, ns) for n, ns in node.get_node_names_and_namespaces() if n != PROBE_NODE]
+            if found or time.monotonic() >= end:
+                break
+            time.sleep(0.05)
+        if found:
+            time.sleep(0.3)  # let the endpoints of what was found arrive
+        seen = []
+        for name, ns in node.get_node_names_and_namespaces():
+            if name == PROBE_NODE:
+                continue
+            try:
+                pubs = [t for t, _ in node.get_publisher_names_and_types_by_node(name, ns)]
+                srvs = [s for s, _ in node.get_service_names_and_types_by_node(name, ns)]
+            except Exception:  # the node left meanwhile (NodeNameNonExistentError)
+                pubs, srvs = [], []
+            seen.append(SeenNode(full_name(name, ns), tuple(pubs), tuple(srvs)))
+        return seen
+    finally:
+        node.destroy_node()
+        context.try_shutdown()
+
+
+def full_name(name: str, namespace: str) -> str:
+    """``/ns/name`` from a node's name and namespace."""
+    return f"{namespace.rstrip('/')}/{name}"
+
+
+class RunMonitor:
+    """The supervisor's node: progress, shaker heartbeat, graph watch and its diagnostics (see the module doc)."""
+
+    def __init__(self, graph: RunGraph, sim: bool, run_nodes: list[str], recorded: Callable[[str], bool],
+                 heartbeat: bool = True) -> None:
+        self.graph, self.sim = graph, sim
+        self.run_nodes = {f"/{n}" for n in run_nodes} | {f"/{MONITOR_NODE}"}
+        self._recorded = recorded
+        self._t0 = time.monotonic()
+        self._first_ns: int | None = None
+        self._last_ns: int | None = None
+        self._suspects: set[tuple[str, str]] = set()
+        self._foreign: dict[tuple[str, str], ForeignPublisher] = {}
+        self._reported = 0
+        self.foreign_nodes: set[str] = set()
+        self.stopping = False
+        self._loop_s = time.monotonic()
+        self._context = _init_context(graph.domain_id)
+        overrides = [Parameter("use_sim_time", value=True)] if sim else []
+        self.node = rclpy.create_node(MONITOR_NODE, context=self._context, parameter_overrides=overrides)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self.node)
+        if sim:
+            self.node.create_subscription(ClockMsg, "/clock", self._on_clock,
+                                          QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self._diag = self.node.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.node.create_timer(1.0, self._check_graph, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._stop = threading.Event()
+        self._beat: threading.Thread | None = None
+        if heartbeat:
+            self._hb = self.node.create_publisher(Empty, "shaker/heartbeat", 10)
+            self._beat = threading.Thread(target=self._heartbeat_loop, name="shaker-heartbeat", daemon=True)
+            self._beat.start()
+
+    # --- progress ----------------------------------------------------------------------------
+    def _on_clock(self, msg: ClockMsg) -> None:
+        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if self._first_ns is None:
+            self._first_ns = ns
+        self._last_ns = ns
+
+    def elapsed_s(self, timeout_s: float = 0.05) -> float | None:
+        """Spin once; run time elapsed, s (simulated: None until the clock has started)."""
+        self._loop_s = time.monotonic()
+        self._executor.spin_once(timeout_sec=timeout_s)
+        self._loop_s = time.monotonic()
+        if not self.sim:
+            return time.monotonic() - self._t0
+        if self._first_ns is None:
+            return None
+        return (self._last_ns - self._first_ns) / 1e9
+
+    # --- heartbeat ---------------------------------------------------------------------------
+    def _heartbeat_loop(self) -> None:
+        while not self._stop.wait(HEARTBEAT_PERIOD_S):
+            if self.stopping or time.monotonic() - self._loop_s < LIVENESS_S:
+                self._hb.publish(Empty())
+
+    # --- graph watch -------------------------------------------------------------------------
+    def _check_graph(self) -> None:
+        node = self.node
+        names = [full_name(n, ns) for n, ns in node.get_node_names_and_namespaces()]
+        suspects: set[tuple[str, str]] = set()
+        for name, count in Counter(names).items():
+            if name in self.run_nodes and count > 1:
+                suspects.add(("*", f"{name} (a second node of that name)"))
+            elif name not in self.run_nodes:
+                self.foreign_nodes.add(name)
+        for topic, _types in node.get_topic_names_and_types():
+            if topic in INFRASTRUCTURE_TOPICS or not self._recorded(topic):
+                continue
+            for info in node.get_publishers_info_by_topic(topic):
+                who = full_name(info.node_name, info.node_namespace)
+                if who not in self.run_nodes:
+                    suspects.add((topic, who))
+        elapsed = time.monotonic() - self._t0
+        for key in suspects & self._suspects:  # seen twice in a row
+            self._foreign.setdefault(key, ForeignPublisher(key[0], key[1], round(elapsed, 1)))
+        self._suspects = suspects
+        self._publish_diagnostics()
+
+    def foreign(self) -> list[ForeignPublisher]:
+        """Every foreign publisher flagged so far, in the order seen."""
+        return list(self._foreign.values())
+
+    def new_foreign(self) -> list[ForeignPublisher]:
+        """Foreign publishers flagged since the last call."""
+        flagged = self.foreign()
+        new, self._reported = flagged[self._reported:], len(flagged)
+        return new
+
+    def _publish_diagnostics(self) -> None:
+        foreign = self.foreign()
+        if foreign:
+            level = DIAG_ERROR
+            text = "foreign publishers on recorded topics: " + "; ".join(f.describe() for f in foreign)
+        else:
+            level, text = DIAG_OK, "only the run's nodes publish on recorded topics"
+        values = {"domain_id": self.graph.domain_id, "discovery_range": self.graph.discovery_range,
+                  "run_nodes": " ".join(sorted(self.run_nodes)), "foreign_publishers": len(foreign),
+                  "foreign_nodes": " ".join(sorted(self.foreign_nodes))}
+        values.update({f"foreign{f.topic}": f.node for f in foreign})
+        arr = DiagnosticArray(header=Header(stamp=self.node.get_clock().now().to_msg()))
+        arr.status.append(diagnostic_status(f"{MONITOR_NODE}: graph", f"ros_domain_{self.graph.domain_id}",
+                                            level, text, values))
+        self._diag.publish(arr)
+
+    def close(self) -> None:
+        """Stop the heartbeat, release the node and the context."""
+        self._stop.set()
+        if self._beat is not None:
+            self._beat.join(timeout=1.0)
+        self._executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self._context.try_shutdown()
+
+
+def recorded_topic_filter(topics: str | tuple[str, ...], exclude: tuple[str, ...]) -> Callable[[str], bool]:
+    """Whether the run's recorder records a topic: the recorder's own selection rule."""
+    from spinner_lab.recorder import compile_excludes
+
+    if topics != "all":
+        wanted = {t if t.startswith("/") else f"/{t}" for t in topics}
+        return wanted.__contains__
+    excludes = compile_excludes(list(exclude))
+    return lambda topic: not any(e.search(topic) for e in excludes)

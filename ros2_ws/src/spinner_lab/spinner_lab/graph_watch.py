@@ -41,8 +41,12 @@ from std_msgs.msg import Empty, Header
 from spinner_lab.isolation import ForeignPublisher, RunGraph, SeenNode, ros_environment
 
 PROBE_NODE = "spinner_lab_domain_probe"
-PROBE_S = 1.5
-"""Seconds the probe listens on a domain before calling it empty (localhost discovery takes ~0.2 s)."""
+PROBE_S = 2.0
+"""Seconds the probe listens on a domain before calling it empty (localhost discovery takes ~0.2 s idle,
+seconds on a loaded machine)."""
+PROBE_NAMES_S = 2.0
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+"""What rmw reports as the node of an endpoint whose node is not known (yet, or not a ROS node)."""
 
 MONITOR_NODE = "run_supervisor"
 HEARTBEAT_PERIOD_S = 0.05
@@ -61,33 +65,49 @@ def _init_context(domain_id: int) -> Context:
 
 
 def probe_domain(graph: RunGraph, duration_s: float = PROBE_S) -> list[SeenNode]:
-    """The nodes seen on ``graph``'s domain within ``duration_s`` (sooner if any shows), with their endpoints."""
+    """The nodes seen on ``graph``'s domain within ``duration_s`` (sooner if any shows), with their endpoints.
+
+    A publisher whose node has not been named yet (node names travel apart from endpoints)
+    counts as seen too; once anything shows, the names get up to :data:`PROBE_NAMES_S` more.
+    """
     with ros_environment(graph):  # the discovery range and peers are read at init
         context = _init_context(graph.domain_id)
     node = rclpy.create_node(PROBE_NODE, context=context, enable_rosout=False, start_parameter_services=False)
     try:
         end = time.monotonic() + duration_s
-        while True:
-            found = [(n, ns) for n, ns in node.get_node_names_and_namespaces() if n != PROBE_NODE]
-            if found or time.monotonic() >= end:
-                break
+        seen = _seen(node)
+        while not seen and time.monotonic() < end:
             time.sleep(0.05)
-        if found:
-            time.sleep(0.3)  # let the endpoints of what was found arrive
-        seen = []
-        for name, ns in node.get_node_names_and_namespaces():
-            if name == PROBE_NODE:
-                continue
-            try:
-                pubs = [t for t, _ in node.get_publisher_names_and_types_by_node(name, ns)]
-                srvs = [s for s, _ in node.get_service_names_and_types_by_node(name, ns)]
-            except Exception:  # the node left meanwhile (NodeNameNonExistentError)
-                pubs, srvs = [], []
-            seen.append(SeenNode(full_name(name, ns), tuple(pubs), tuple(srvs)))
+            seen = _seen(node)
+        end = time.monotonic() + PROBE_NAMES_S
+        while seen and any(n.name.endswith(UNKNOWN_NODE) for n in seen) and time.monotonic() < end:
+            time.sleep(0.1)
+            seen = _seen(node)
         return seen
     finally:
         node.destroy_node()
         context.try_shutdown()
+
+
+def _seen(node) -> list[SeenNode]:
+    """Every other node on the domain, with the topics it publishes and the services it serves."""
+    publishes: dict[str, list[str]] = {}
+    for name, ns in node.get_node_names_and_namespaces():
+        if name != PROBE_NODE:
+            publishes.setdefault(full_name(name, ns), [])
+    for topic, _types in node.get_topic_names_and_types():
+        for info in node.get_publishers_info_by_topic(topic):
+            if info.node_name != PROBE_NODE:
+                publishes.setdefault(full_name(info.node_name, info.node_namespace), []).append(topic)
+    seen = []
+    for who, topics in sorted(publishes.items()):
+        ns, _, name = who.rpartition("/")
+        try:
+            serves = [s for s, _ in node.get_service_names_and_types_by_node(name, ns or "/")]
+        except Exception:  # not named yet, or gone (NodeNameNonExistentError)
+            serves = []
+        seen.append(SeenNode(who, tuple(sorted(set(topics))), tuple(serves)))
+    return seen
 
 
 def full_name(name: str, namespace: str) -> str:

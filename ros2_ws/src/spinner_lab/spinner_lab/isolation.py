@@ -133,10 +133,13 @@ class RunGraph:
     others_seen: tuple[str, ...] = field(default=(), compare=False)  # non-lab nodes already on a named domain
 
     def environment(self) -> dict[str, str]:
-        """The ROS environment variables of every process of the run."""
-        return {"ROS_DOMAIN_ID": str(self.domain_id),
-                "ROS_AUTOMATIC_DISCOVERY_RANGE": DISCOVERY_RANGES[self.discovery_range],
-                "ROS_STATIC_PEERS": ";".join(self.static_peers)}
+        """The ROS environment variables of every process of the run (ROS_STATIC_PEERS only if there are any:
+        set but empty, it stops Fast DDS from discovering participants that do not have it)."""
+        env = {"ROS_DOMAIN_ID": str(self.domain_id),
+               "ROS_AUTOMATIC_DISCOVERY_RANGE": DISCOVERY_RANGES[self.discovery_range]}
+        if self.static_peers:
+            env["ROS_STATIC_PEERS"] = ";".join(self.static_peers)
+        return env
 
     def to_dict(self) -> dict[str, Any]:
         """YAML-ready: what the session records about its graph."""
@@ -155,11 +158,13 @@ class RunGraph:
 def ros_environment(graph: RunGraph) -> Iterator[None]:
     """Set this process's ROS environment to ``graph`` (the nodes inherit it); restore it afterwards.
 
-    ROS_LOCALHOST_ONLY (deprecated) is removed, so that it cannot override the range.
+    ROS_LOCALHOST_ONLY (deprecated) and an inherited ROS_STATIC_PEERS are removed, so that
+    they cannot widen or override the run's range.
     """
-    names = [*graph.environment(), "ROS_LOCALHOST_ONLY"]
+    names = ["ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"]
     saved = {name: os.environ.get(name) for name in names}
-    os.environ.pop("ROS_LOCALHOST_ONLY", None)
+    for name in ("ROS_LOCALHOST_ONLY", "ROS_STATIC_PEERS"):
+        os.environ.pop(name, None)
     os.environ.update(graph.environment())
     try:
         yield

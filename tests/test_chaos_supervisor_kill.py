@@ -1,0 +1,88 @@
+"""Chaos: the run's supervisor hangs (SIGSTOP), then dies (SIGKILL).
+
+Hung: its heartbeat stops, and the shaker faults (heartbeat lost) and has its drive
+at zero within 0.5 s of the last heartbeat it got, on its own clock (simulated
+seconds / real-time factor: wall-equivalent). Dead: every node is gone within 2 s,
+and `recover` leaves a session that holds the data up to at most 1 s
+(wall-equivalent) before the kill.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+from chaos import (
+    DomainNode,
+    alive,
+    clock_ns,
+    kill_leftovers,
+    read_topic,
+    run_children,
+    run_description,
+    start_run,
+    wait_for_clock,
+    wait_until,
+)
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from spinner_interfaces.msg import ShakerState
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+RTF = 5.0  # chaos.run_description's real-time factor
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def test_a_hung_then_killed_supervisor_leaves_no_node_and_no_drive(tmp_path):
+    session = tmp_path / "session"
+    run = start_run(run_description(tmp_path / "run.yaml"), session)
+    procs, probe = [], None
+    try:
+        graph = wait_for_clock(run, session)
+        procs = run_children(run, 3)
+        probe = DomainNode(graph["domain_id"], "chaos_observer")
+        probe.listen(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))  # the latest
+        probe.listen(ShakerState, "shaker/state")
+
+        def states() -> list[ShakerState]:
+            return [m for _, m in probe.msgs["shaker/state"]]
+
+        assert probe.spin_until(lambda: any(m.drive_amplitude > 0 for m in states()), 60.0), "the drive never started"
+        probe.spin_for(1.0)
+        assert not any(m.state == ShakerState.STATE_FAULT for m in states())
+
+        os.kill(run.pid, signal.SIGSTOP)  # hung: no heartbeat any more
+        assert probe.spin_until(lambda: any(m.fault == "heartbeat_lost" and m.drive_amplitude == 0.0
+                                            for m in states()), 30.0), "the shaker kept driving"
+        fault = next(m for m in states() if m.state == ShakerState.STATE_FAULT)
+        zero = next(m for m in states() if m.fault == "heartbeat_lost" and m.drive_amplitude == 0.0)
+        assert fault.fault == "heartbeat_lost"
+        silent_s = float(re.search(r"no command heartbeat for ([0-9.]+) s", fault.fault_reason).group(1))
+        assert (silent_s + (_ns(zero.header.stamp) - _ns(fault.header.stamp)) / 1e9) / RTF <= 0.5
+
+        probe.spin_for(0.5)
+        kill_clock_ns = clock_ns(probe.msgs["/clock"][-1][1])
+        os.kill(run.pid, signal.SIGKILL)
+        killed = time.monotonic()
+        assert wait_until(lambda: not alive(procs), 10.0, period_s=0.02)
+        assert time.monotonic() - killed <= 2.0, [p.info for p in alive(procs)]
+    finally:
+        if probe is not None:
+            probe.close()
+        kill_leftovers(procs)
+        run.kill()
+        run.communicate()
+    recover = subprocess.run(["spinner-lab", "recover", str(session / "bag")], capture_output=True, text=True,
+                             timeout=120)
+    assert recover.returncode == 0, recover.stderr
+    recorded = [clock_ns(m) for _, m in read_topic(session / "bag", "/clock")]
+    assert (kill_clock_ns - max(recorded)) / 1e9 / RTF <= 1.0

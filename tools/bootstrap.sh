@@ -19,6 +19,11 @@ command -v "$PYTHON_BIN" >/dev/null 2>&1 || PYTHON_BIN=python3
 step=""
 fail() { echo "bootstrap: step '$step' failed: $*" >&2; exit 1; }
 
+# One set-up at a time per checkout (two `make run` started together): the second waits.
+mkdir -p "$WS/log"
+exec 9>"$WS/log/.bootstrap.lock"
+flock 9 || fail "cannot lock $WS/log/.bootstrap.lock"
+
 
 hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -d' ' -f1; }
 stamp_ok() { [ -f "$STAMPS/$1" ] && [ "$(cat "$STAMPS/$1")" = "$2" ]; }

@@ -31,11 +31,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
-from spinner_common.node_utils import DIAG_ERROR, DIAG_OK, diagnostic_status
+from spinner_common.node_utils import DIAG_ERROR, DIAG_OK, diagnostic_status, ns_to_stamp
 from std_msgs.msg import Empty, Header
 
 from spinner_lab.isolation import ForeignPublisher, RunGraph, SeenNode, ros_environment
@@ -133,8 +132,7 @@ class RunMonitor:
         self.stopping = False
         self._loop_s = time.monotonic()
         self._context = _init_context(graph.domain_id)
-        overrides = [Parameter("use_sim_time", value=True)] if sim else []
-        self.node = rclpy.create_node(MONITOR_NODE, context=self._context, parameter_overrides=overrides)
+        self.node = rclpy.create_node(MONITOR_NODE, context=self._context)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
         if sim:
@@ -217,7 +215,8 @@ class RunMonitor:
                   "run_nodes": " ".join(sorted(self.run_nodes)), "foreign_publishers": len(foreign),
                   "foreign_nodes": " ".join(sorted(self.foreign_nodes))}
         values.update({f"foreign{f.topic}": f.node for f in foreign})
-        arr = DiagnosticArray(header=Header(stamp=self.node.get_clock().now().to_msg()))
+        now_ns = self._last_ns if self.sim and self._last_ns is not None else self.node.get_clock().now().nanoseconds
+        arr = DiagnosticArray(header=Header(stamp=ns_to_stamp(now_ns)))
         arr.status.append(diagnostic_status(f"{MONITOR_NODE}: graph", f"ros_domain_{self.graph.domain_id}",
                                             level, text, values))
         self._diag.publish(arr)

@@ -178,7 +178,7 @@ class RunMonitor:
         suspects: set[tuple[str, str]] = set()
         for name, count in Counter(names).items():
             if name in self.run_nodes and count > 1:
-                suspects.add(("*", f"{name} (a second node of that name)"))
+                suspects.add(("*", name))
             elif name not in self.run_nodes:
                 self.foreign_nodes.add(name)
         for topic, _types in node.get_topic_names_and_types():
@@ -208,13 +208,13 @@ class RunMonitor:
         foreign = self.foreign()
         if foreign:
             level = DIAG_ERROR
-            text = "foreign publishers on recorded topics: " + "; ".join(f.describe() for f in foreign)
+            text = "nodes not part of the run on its graph: " + "; ".join(f.describe() for f in foreign)
         else:
             level, text = DIAG_OK, "only the run's nodes publish on recorded topics"
         values = {"domain_id": self.graph.domain_id, "discovery_range": self.graph.discovery_range,
                   "run_nodes": " ".join(sorted(self.run_nodes)), "foreign_publishers": len(foreign),
                   "foreign_nodes": " ".join(sorted(self.foreign_nodes))}
-        values.update({f"foreign{f.topic}": f.node for f in foreign})
+        values.update({f"foreign {f.describe()}": f.first_seen_s for f in foreign})
         now_ns = self._last_ns if self.sim and self._last_ns is not None else self.node.get_clock().now().nanoseconds
         arr = DiagnosticArray(header=Header(stamp=ns_to_stamp(now_ns)))
         arr.status.append(diagnostic_status(f"{MONITOR_NODE}: graph", f"ros_domain_{self.graph.domain_id}",

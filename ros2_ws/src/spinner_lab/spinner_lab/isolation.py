@@ -110,8 +110,8 @@ class ForeignPublisher:
     first_seen_s: float  # wall seconds since the run's graph watch started
 
     def describe(self) -> str:
-        """``topic from node``."""
-        return f"{self.topic} from {self.node}"
+        """``topic from node``, or ``a second node /name`` for a name taken twice."""
+        return f"a second node {self.node}" if self.topic == "*" else f"{self.topic} from {self.node}"
 
 
 Probe = Callable[["RunGraph"], list[SeenNode]]

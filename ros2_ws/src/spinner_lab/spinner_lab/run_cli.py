@@ -133,8 +133,8 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
                     break
                 elapsed = watcher.elapsed_s()
                 for f in watcher.new_foreign():
-                    bar.write(f"spinner-lab run: WARNING: a node that is not part of the run publishes on a "
-                              f"recorded topic: {f.describe()}", file=sys.stderr)
+                    bar.write(f"spinner-lab run: WARNING: a node that is not part of the run is on its graph: "
+                              f"{f.describe()}", file=sys.stderr)
                     write_graph_record(session, graph, node_names, watcher.foreign(), sorted(watcher.foreign_nodes))
                 if elapsed is None:
                     if time.monotonic() - started > start_timeout_s:

@@ -40,9 +40,12 @@ from std_msgs.msg import Empty, Header
 from spinner_lab.isolation import ForeignPublisher, RunGraph, SeenNode, ros_environment
 
 PROBE_NODE = "spinner_lab_domain_probe"
-PROBE_S = 2.0
-"""Seconds the probe listens on a domain before calling it empty (localhost discovery takes ~0.2 s idle,
-seconds on a loaded machine)."""
+PROBE_S = 3.0
+"""Seconds the probe listens on a candidate domain of ``auto`` before calling it empty (localhost
+discovery took 0.25-2.2 s here with the load average at 9 on 2 cores, ~0.2 s idle)."""
+PROBE_NAMED_S = 5.0
+"""Seconds the probe listens on a domain the run description (or the environment) names: a lab
+graph missed there would share the rig."""
 PROBE_NAMES_S = 2.0
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 """What rmw reports as the node of an endpoint whose node is not known (yet, or not a ROS node)."""
@@ -63,8 +66,10 @@ def _init_context(domain_id: int) -> Context:
     return context
 
 
-def probe_domain(graph: RunGraph, duration_s: float = PROBE_S) -> list[SeenNode]:
+def probe_domain(graph: RunGraph, duration_s: float | None = None) -> list[SeenNode]:
     """The nodes seen on ``graph``'s domain within ``duration_s`` (sooner if any shows), with their endpoints.
+
+    ``duration_s`` defaults to :data:`PROBE_S` for a domain ``auto`` tries, :data:`PROBE_NAMED_S` otherwise.
 
     A publisher whose node has not been named yet (node names travel apart from endpoints)
     counts as seen too; once anything shows, the names get up to :data:`PROBE_NAMES_S` more.
@@ -73,6 +78,8 @@ def probe_domain(graph: RunGraph, duration_s: float = PROBE_S) -> list[SeenNode]
         context = _init_context(graph.domain_id)
     node = rclpy.create_node(PROBE_NODE, context=context, enable_rosout=False, start_parameter_services=False)
     try:
+        if duration_s is None:
+            duration_s = PROBE_S if graph.chosen == "auto" else PROBE_NAMED_S
         end = time.monotonic() + duration_s
         seen = _seen(node)
         while not seen and time.monotonic() < end:

@@ -197,7 +197,7 @@ class RunVerb(Verb):
         finally:
             claim.release()
         if status in (0, EXIT_FOREIGN_PUBLISHERS) and not args.no_analysis:
-            from spinner_lab.session_analysis import analyze_session
+            from spinner_lab.analysis.analyze import analyze_session
 
             try:
                 analyze_session(session, out_dir=session / "analysis")

@@ -13,7 +13,6 @@ import os
 import re
 import signal
 import subprocess
-import time
 
 import pytest
 from chaos import (
@@ -56,9 +55,10 @@ def test_a_hung_then_killed_supervisor_leaves_no_node_and_no_drive(tmp_path):
         def states() -> list[ShakerState]:
             return [m for _, m in probe.msgs["shaker/state"]]
 
-        assert probe.spin_until(lambda: any(m.drive_amplitude > 0 for m in states()), 60.0), "the drive never started"
+        assert probe.spin_until(lambda: any(m.drive_amplitude > 0 for m in states()) and probe.msgs["/clock"], 60.0), \
+            "the drive never started"
         probe.spin_for(1.0)
-        assert not any(m.state == ShakerState.STATE_FAULT for m in states())
+        assert not [m.fault_reason for m in states() if m.state == ShakerState.STATE_FAULT]
 
         os.kill(run.pid, signal.SIGSTOP)  # hung: no heartbeat any more
         assert probe.spin_until(lambda: any(m.fault == "heartbeat_lost" and m.drive_amplitude == 0.0
@@ -72,9 +72,8 @@ def test_a_hung_then_killed_supervisor_leaves_no_node_and_no_drive(tmp_path):
         probe.spin_for(0.5)
         kill_clock_ns = clock_ns(probe.msgs["/clock"][-1][1])
         os.kill(run.pid, signal.SIGKILL)
-        killed = time.monotonic()
-        assert wait_until(lambda: not alive(procs), 10.0, period_s=0.02)
-        assert time.monotonic() - killed <= 2.0, [p.info for p in alive(procs)]
+        gone = wait_until(lambda: not alive(procs), 2.0, period_s=0.02)
+        assert gone, f"alive 2 s after the kill: {[p.pid for p in alive(procs)]} of {[p.pid for p in procs]}"
     finally:
         if probe is not None:
             probe.close()

@@ -17,7 +17,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from spinner_common.lifeline import die_with_supervisor, supervisor_gone
+from spinner_common.lifeline import arm_orphan_deadline, die_with_supervisor, supervisor_gone
 from spinner_common.params import ParamSpec
 from spinner_common.qos import DATA_QOS_DEPTH
 
@@ -27,9 +27,6 @@ DIAG_OK = DiagnosticStatus.OK
 DIAG_WARN = DiagnosticStatus.WARN
 DIAG_ERROR = DiagnosticStatus.ERROR
 DIAG_STALE = DiagnosticStatus.STALE
-
-ORPHAN_EXIT_S = 1.5
-"""Seconds an orphaned node (its supervisor died) may take for its clean shutdown before it exits hard."""
 
 
 def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
@@ -116,16 +113,6 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
     return list(argv[:i]), list(argv[i:])
 
 
-def _exit_hard_after(seconds: float) -> None:
-    """End this process with exit code 1 in ``seconds`` unless it has ended by then (a daemon timer)."""
-    import os
-    import threading
-
-    timer = threading.Timer(seconds, os._exit, (1,))
-    timer.daemon = True
-    timer.start()
-
-
 def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | None = None) -> int:
     """Start rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly; return the exit code.
 
@@ -137,18 +124,21 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     Started by a run's supervisor (:mod:`spinner_common.lifeline`), the node also ends
     when the supervisor dies: SIGTERM from the kernel, or its own check of the parent
     pid in every spin slice; an orphan that does not finish its clean shutdown within
-    :data:`ORPHAN_EXIT_S` exits hard (exit code 1).
+    ``lifeline.ORPHAN_EXIT_S`` is ended. Once stopping, further SIGINT/SIGTERM are
+    ignored, so that the clean stop (the shaker's taper) always runs to its end.
     """
     import signal
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    supervisor = die_with_supervisor()
+
     def _interrupt(_signum, _frame) -> None:
+        arm_orphan_deadline(supervisor)  # the parent-death signal: the clean stop gets its deadline now
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _interrupt)
-    supervisor = die_with_supervisor()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = factory()
@@ -170,8 +160,8 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     except KeyboardInterrupt:
         pass
     finally:
-        if supervisor_gone(supervisor):
-            _exit_hard_after(ORPHAN_EXIT_S)
+        for sig in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the clean stop short
+            signal.signal(sig, signal.SIG_IGN)
         close = getattr(node, "close", None)
         if callable(close):
             close()

@@ -143,8 +143,8 @@ class RunMonitor:
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
         if sim:
-            self.node.create_subscription(ClockMsg, "/clock", self._on_clock,
-                                          QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+            self.node.create_subscription(ClockMsg, "/clock", self._on_clock,  # depth 1: the latest, never a backlog
+                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self._diag = self.node.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.node.create_timer(1.0, self._check_graph, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._stop = threading.Event()

@@ -26,6 +26,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from spinner_common.lifeline import die_with_supervisor
 from spinner_common.node_utils import split_ros_args
 
 from spinner_lab import __version__
@@ -214,6 +215,7 @@ def run_recorder(args: argparse.Namespace, ros_args: list[str] | None = None) ->
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``recorder``: options as ``spinner-lab record``, then ``--ros-args ...``."""
+    die_with_supervisor()  # started by a run: end with it (spinner_common.lifeline)
     own, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(prog="recorder", description=__doc__.splitlines()[0])
     add_recorder_arguments(parser)

@@ -10,3 +10,4 @@ import os
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+os.environ.setdefault("SPINNER_LAB_DOMAINS", "80-100")  # where the runs that tests start take their own domain

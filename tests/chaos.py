@@ -1,8 +1,8 @@
 """Helpers of the chaos tests: real `spinner-lab run` processes, their session, a node on their domain.
 
 Runs started here take their private domain from ``SPINNER_LAB_DOMAINS`` (80-100
-unless the caller set it), so that the domains they probe and claim are not the
-ones other test sessions on the machine use.
+unless the caller set it, root conftest.py), so that the domains they probe and
+claim are not the ones other test sessions on the machine use.
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 MSG_DIR = Path(__file__).resolve().parents[1] / "spinner_interfaces" / "msg"
-RUN_DOMAINS = os.environ.get("SPINNER_LAB_DOMAINS", "80-100")
 
 SPINNERS = [{"design": "main", "chirality": 1, "position_mm": [-14.0, 0.0], "theta0_rad": 0.0},
             {"design": "main", "chirality": 1, "position_mm": [14.0, 0.0], "theta0_rad": 0.8}]
@@ -43,7 +42,7 @@ def run_description(path: Path, output: str = "model", duration_s: float = 600.0
 
 def start_run(config: Path, out: Path, *args: str, env: dict[str, str] | None = None) -> subprocess.Popen:
     """``spinner-lab run CONFIG --out OUT --no-analysis ARGS`` in its own session (as a terminal's job)."""
-    full_env = {**os.environ, "SPINNER_LAB_DOMAINS": RUN_DOMAINS, **(env or {})}
+    full_env = {**os.environ, **(env or {})}  # SPINNER_LAB_DOMAINS: see the root conftest.py
     return subprocess.Popen(["spinner-lab", "run", str(config), "--out", str(out), "--no-analysis", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=full_env,
                             start_new_session=True)

@@ -18,7 +18,7 @@ from spinner_interfaces.msg import SpinnerStateArray
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
-OCCUPIED = (77, 79)  # domains of this test (the runs' own come from chaos.RUN_DOMAINS)
+OCCUPIED = (77, 79)  # domains of this test, outside SPINNER_LAB_DOMAINS (root conftest.py)
 FREE = 78
 
 

@@ -1,4 +1,6 @@
-"""`spinner-lab run`: a whole recorded simulated lab run, replay into the tracker, clean stops.
+"""`spinner-lab run`: a whole recorded simulated lab run, and its replay into the tracker.
+
+(A dying node, signals and the other ways a run can end: tests/test_chaos_*.py.)
 
 Every node is its own process over real DDS; the recording is read back with rosbags, an
 independent reader.
@@ -6,14 +8,10 @@ independent reader.
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
-import psutil
 import pytest
 import yaml
 from probe import Probe
@@ -107,45 +105,3 @@ def test_replaying_the_camera_frames_into_the_tracker_reproduces_the_recorded_an
     assert replayed.keys() == recorded.keys()
     for stamp, thetas in recorded.items():
         assert replayed[stamp] == pytest.approx(thetas, abs=1e-9)
-
-
-def _wait_for_child(run: subprocess.Popen, needle: str, timeout_s: float = 60.0) -> psutil.Process:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        for child in psutil.Process(run.pid).children(recursive=True):
-            try:
-                if any(needle in part for part in child.cmdline()):
-                    return child
-            except psutil.NoSuchProcess:
-                continue
-        time.sleep(0.2)
-    raise AssertionError(f"no child process running {needle}")
-
-
-def test_a_dying_node_stops_the_run_and_is_named(tmp_path):
-    out = tmp_path / "session"
-    run = _spinner_lab("run", "--duration-s", "600", "--out", str(out))
-    sim = _wait_for_child(run, "sim_node")
-    time.sleep(5.0)
-    sim.kill()
-    stdout, stderr = run.communicate(timeout=120)
-    assert run.returncode == 1
-    assert "node 'sim' exited" in stderr
-    assert stdout.strip().splitlines()[-1] == str(out)
-    assert (out / "bag" / "metadata.yaml").is_file()  # the recorder was still stopped cleanly
-
-
-def test_sigterm_stops_every_node_cleanly_and_keeps_the_recording(tmp_path):
-    out = tmp_path / "session"
-    run = _spinner_lab("run", "--duration-s", "600", "--out", str(out))
-    _wait_for_child(run, "tracker_node")
-    time.sleep(8.0)
-    children = psutil.Process(run.pid).children(recursive=True)
-    os.kill(run.pid, signal.SIGTERM)
-    stdout, stderr = run.communicate(timeout=120)
-    assert run.returncode == 1 and "stopped by SIGTERM" in stderr
-    assert stdout.strip().splitlines()[-1] == str(out)
-    assert not [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
-    assert "ended with errors" not in stderr  # every node exited on its own, none had to be killed
-    with AnyReader([out / "bag"], default_typestore=_typestore()) as reader:
-        assert sum(c.msgcount for c in reader.connections) > 0

@@ -1,8 +1,9 @@
 """Chaos: the run's supervisor hangs (SIGSTOP), then dies (SIGKILL).
 
 Hung: its heartbeat stops, and the shaker faults (heartbeat lost) and has its drive
-at zero within 0.5 s of the last heartbeat it got, on its own clock (simulated
-seconds / real-time factor: wall-equivalent). Dead: every node is gone within 2 s,
+at zero within the simulation's heartbeat timeout (+ 0.2 s) of the last heartbeat it
+got, on its own clock (simulated seconds / real-time factor: wall-equivalent; the
+rig's 0.5 s: test_chaos_shaker_heartbeat.py). Dead: every node is gone within 2 s,
 and `recover` leaves a session that holds the data up to at most 1 s
 (wall-equivalent) before the kill.
 """
@@ -29,6 +30,7 @@ from chaos import (
 )
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from spinner_lab.run_nodes import SIM_HEARTBEAT_TIMEOUT_S
 
 from spinner_interfaces.msg import ShakerState
 
@@ -67,7 +69,8 @@ def test_a_hung_then_killed_supervisor_leaves_no_node_and_no_drive(tmp_path):
         zero = next(m for m in states() if m.fault == "heartbeat_lost" and m.drive_amplitude == 0.0)
         assert fault.fault == "heartbeat_lost"
         silent_s = float(re.search(r"no command heartbeat for ([0-9.]+) s", fault.fault_reason).group(1))
-        assert (silent_s + (_ns(zero.header.stamp) - _ns(fault.header.stamp)) / 1e9) / RTF <= 0.5
+        to_zero_s = (silent_s + (_ns(zero.header.stamp) - _ns(fault.header.stamp)) / 1e9) / RTF
+        assert to_zero_s <= SIM_HEARTBEAT_TIMEOUT_S + 0.2
 
         probe.spin_for(0.5)
         kill_clock_ns = clock_ns(probe.msgs["/clock"][-1][1])

@@ -35,6 +35,7 @@ def test_two_runs_started_together_record_only_themselves(tmp_path):
         assert (clock[-1] - clock[0]) / 1e9 >= DURATION_S - CLOCK_STEP_S
         frames = [m.frame_index for _, m in read_topic(session / "bag", "/sim/ground_truth")]
         assert frames == list(range(len(frames)))  # each frame once, none from another run
-        assert len(frames) >= DURATION_S * FRAME_RATE_HZ
+        counts = yaml.safe_load((session / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        assert len(frames) >= DURATION_S * FRAME_RATE_HZ, counts["topics_with_message_count"]
         states = read_topic(session / "bag", "/spinners/state")
         assert len(states) == len(frames)

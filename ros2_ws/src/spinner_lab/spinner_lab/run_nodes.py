@@ -107,21 +107,25 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
 
 
 HEARTBEAT_TIMEOUT_S = 0.3
-"""Wall seconds without the run's heartbeat after which the shaker cuts its drive (abort taper 0.02 s and
-one block of DAQ latency later it is at zero: within 0.5 s of the last heartbeat)."""
+"""Wall seconds without the run's heartbeat after which the shaker on the rig cuts its drive (abort taper
+0.02 s and one block of DAQ latency later it is at zero: within 0.5 s of the last heartbeat)."""
+
+SIM_HEARTBEAT_TIMEOUT_S = 2.0
+"""The same in simulation, in wall-equivalent seconds: nothing physical is driven there, and a loaded
+machine (seen: 0.3 s gaps with the load average at 15 on 2 cores) must not fault a run."""
 
 
 def supervised_parameters(name: str, cfg: RunConfig) -> dict[str, Any]:
     """Parameters a run adds to a node because the run supervises it.
 
     The shaker takes the supervisor's ``shaker/heartbeat``: it starts its drive at the first
-    one and cuts it after :data:`HEARTBEAT_TIMEOUT_S` without one (counted on the node's
-    clock, so in simulation the timeout is that many wall seconds at the real-time factor).
+    one and cuts it after :data:`HEARTBEAT_TIMEOUT_S` without one (:data:`SIM_HEARTBEAT_TIMEOUT_S`
+    in simulation, counted on the simulated clock: times the real-time factor).
     """
     if name != "shaker":
         return {}
-    scale = cfg.real_time_factor if cfg.mode == "sim" else 1.0
-    return {"autostart": False, "autostart_on_heartbeat": True, "heartbeat_timeout_s": HEARTBEAT_TIMEOUT_S * scale}
+    timeout_s = SIM_HEARTBEAT_TIMEOUT_S * cfg.real_time_factor if cfg.mode == "sim" else HEARTBEAT_TIMEOUT_S
+    return {"autostart": False, "autostart_on_heartbeat": True, "heartbeat_timeout_s": timeout_s}
 
 
 def resolve_executables(cfg: RunConfig) -> dict[str, Path]:

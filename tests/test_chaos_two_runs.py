@@ -38,4 +38,4 @@ def test_two_runs_started_together_record_only_themselves(tmp_path):
         counts = yaml.safe_load((session / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
         assert len(frames) >= DURATION_S * FRAME_RATE_HZ, counts["topics_with_message_count"]
         states = read_topic(session / "bag", "/spinners/state")
-        assert len(states) == len(frames)
+        assert len(frames) - 1 <= len(states) <= len(frames)  # the stop may fall between a frame's two messages

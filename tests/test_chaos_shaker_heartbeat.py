@@ -14,7 +14,7 @@ from probe import Probe
 from rosproc import start_node, stop
 from spinner_common.node_utils import stamp_to_ns
 from spinner_lab.graph_watch import HEARTBEAT_PERIOD_S
-from spinner_lab.run_config import from_dict
+from spinner_lab.run_config import RunConfig
 from spinner_lab.run_nodes import supervised_parameters
 from std_msgs.msg import Empty
 
@@ -24,7 +24,7 @@ pytestmark = pytest.mark.integration
 
 
 def test_a_shaker_without_its_heartbeat_is_at_zero_drive_within_half_a_second():
-    supervised = supervised_parameters("shaker", from_dict({"mode": "hardware"}))
+    supervised = supervised_parameters("shaker", RunConfig(mode="hardware"))
     params = [f"{k}:={str(v).lower() if isinstance(v, bool) else v}" for k, v in supervised.items()]
     probe = Probe("chaos_supervisor")
     probe.listen(ShakerState, "shaker/state", 1000)

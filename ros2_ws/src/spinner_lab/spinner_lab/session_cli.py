@@ -13,7 +13,7 @@ from pathlib import Path
 from spinner_common.verbs import CliError, Verb
 
 from spinner_lab.session import format_info, recover, session_info
-from spinner_lab.session_options import add_player_arguments, add_recorder_arguments
+from spinner_lab.session_options import SESSION_PATH_HELP, add_player_arguments, add_recorder_arguments
 
 
 class RecordVerb(Verb):
@@ -52,7 +52,7 @@ class InfoVerb(Verb):
     help = "Show a session's files, topics, types, counts, duration and run description."
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("session", type=Path, help="session directory or .mcap file")
+        parser.add_argument("session", type=Path, help=SESSION_PATH_HELP)
 
     def main(self, args: argparse.Namespace) -> int:
         try:
@@ -67,7 +67,7 @@ class RecoverVerb(Verb):
     help = "Rewrite an interrupted session into a valid one and regenerate its metadata.yaml."
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("session", type=Path, help="session directory")
+        parser.add_argument("session", type=Path, help=SESSION_PATH_HELP)
         parser.add_argument("--no-backup", action="store_true",
                             help="delete damaged originals instead of keeping them as *.damaged")
 
@@ -76,6 +76,10 @@ class RecoverVerb(Verb):
             result = recover(args.session, keep_backup=not args.no_backup)
         except (ValueError, FileNotFoundError, NotADirectoryError) as exc:
             raise CliError(str(exc)) from exc
+        except OSError as exc:  # e.g. the disk is still full: the originals are left as they were
+            raise CliError(f"{args.session}: recover failed ({exc.strerror or exc}); a damaged file is replaced "
+                           f"only once its rewrite is complete, so nothing was lost: free some space (or copy "
+                           f"the session elsewhere) and run recover again") from exc
         for warning in result.warnings:
             print(f"warning: {warning}", file=sys.stderr)
         rewritten = ", ".join(result.rewritten) or "none (every file was intact)"

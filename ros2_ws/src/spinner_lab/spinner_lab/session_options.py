@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+SESSION_PATH_HELP = "session directory (as `spinner-lab run` prints it), its bag directory, or a .mcap file"
+
 
 def add_recorder_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``spinner-lab record`` and of the ``recorder`` console script."""
@@ -30,7 +32,7 @@ def add_recorder_arguments(parser: argparse.ArgumentParser) -> None:
 
 def add_player_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``spinner-lab replay`` and of the ``player`` console script."""
-    parser.add_argument("session", type=Path, help="session directory or .mcap file")
+    parser.add_argument("session", type=Path, help=SESSION_PATH_HELP)
     parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
     parser.add_argument("--loop", action="store_true", help="play again from the start at the end")
     parser.add_argument("--start-offset", type=float, default=0.0, metavar="SECONDS",

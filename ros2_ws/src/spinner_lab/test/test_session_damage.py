@@ -34,7 +34,8 @@ def _record_unfinished(bag, n_flushed: int, n_unflushed: int):
     w.maybe_flush()
     for i in range(n_flushed, n_flushed + n_unflushed):
         w.write("/chatter", string_cdr(f"m{i}"), 1000 + i, 999 + i)
-    return w  # never closed: like SIGKILL, only flushed bytes reach the file
+    w.abandon()  # never finished: like SIGKILL, only flushed bytes reach the file (and the lock goes)
+    return w
 
 
 def test_a_killed_writer_leaves_every_flushed_message_readable(tmp_path):

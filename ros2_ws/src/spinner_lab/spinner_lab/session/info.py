@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .lock import ALIVE, read_lock
 from .reader import SessionReader
 
 RUN_RECORD = "spinner_lab.run"
@@ -33,6 +34,8 @@ class SessionInfo:
     custom_data: dict[str, str]
     complete: bool
     warnings: list[str] = field(default_factory=list)
+    writer: str = ""
+    """Who is writing the session now (empty when nobody is)."""
 
     @property
     def duration_s(self) -> float:
@@ -57,6 +60,7 @@ def session_info(path: str | Path) -> SessionInfo:
         for t in sorted(reader.topics().values(), key=lambda t: t.name)
     ]
     start_ns, end_ns = reader.time_range_ns()
+    lock = read_lock(reader.path if reader.path.is_dir() else reader.path.parent)
     return SessionInfo(
         path=Path(path),
         files=[p.name for p in reader.files],
@@ -68,6 +72,7 @@ def session_info(path: str | Path) -> SessionInfo:
         custom_data=dict(reader.bag_metadata.custom_data) if reader.bag_metadata else {},
         complete=reader.complete,
         warnings=list(reader.warnings),
+        writer=lock.describe() if lock is not None and lock.state() == ALIVE else "",
     )
 
 
@@ -78,6 +83,7 @@ def format_info(info: SessionInfo) -> str:
         f"Files:       {', '.join(info.files)}",
         f"Size:        {info.size_bytes / 2**20:.3f} MiB",
         f"Storage:     mcap (rosbag2 metadata version 9){'' if info.complete else ' - INCOMPLETE'}",
+        *([f"Recording:   now, by {info.writer}"] if info.writer else []),
         f"Duration:    {info.duration_s:.9f} s",
         f"Start:       {info.start_ns * 1e-9:.9f} s ({info.start_ns} ns)",
         f"End:         {info.end_ns * 1e-9:.9f} s ({info.end_ns} ns)",

@@ -17,6 +17,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 
 from .mcap_io import PROFILE, ROSBAG2_RECORD, McapScan, topic_from_records
 from .metadata import METADATA_FILENAME, BagMetadata, TopicInfo, read_metadata_yaml
+from .paths import resolve_bag
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,16 +52,6 @@ class FileSummary:
 def _file_index(path: Path) -> int:
     match = re.search(r"_(\d+)\.mcap$", path.name)
     return int(match.group(1)) if match else 0
-
-
-def resolve_bag(path: str | Path) -> Path:
-    """The bag of ``path``: itself, or the one sub-directory holding .mcap files (a run's session dir)."""
-    path = Path(path)
-    if path.is_dir() and not any(path.glob("*.mcap")):
-        bags = [d for d in sorted(path.iterdir()) if d.is_dir() and any(d.glob("*.mcap"))]
-        if len(bags) == 1:
-            return bags[0]
-    return path
 
 
 def storage_files(path: str | Path) -> tuple[list[Path], BagMetadata | None, list[str]]:
@@ -191,7 +182,7 @@ class SessionReader:
     """A recorded session (bag directory or single .mcap), opened for reading."""
 
     def __init__(self, path: str | Path, on_warning: Callable[[str], None] | None = None) -> None:
-        self.path = resolve_bag(path)
+        self.path = resolve_bag(path).bag
         self._on_warning = on_warning
         self.warnings: list[str] = []
         self.files, self.bag_metadata, warnings = storage_files(self.path)

@@ -2,7 +2,9 @@
 
 Each storage file without an intact summary is rewritten from every complete chunk
 it holds (schemas, channels with their QoS, messages, session records); the damaged
-original is kept beside it as ``<name>.damaged`` unless asked otherwise.
+original is kept beside it as ``<name>.damaged`` unless asked otherwise. A session
+whose writer still runs is refused (see :mod:`.lock`); a dead writer's lock is removed.
+A failed rewrite (a full disk) leaves the original as it was.
 """
 
 from __future__ import annotations
@@ -12,8 +14,10 @@ from pathlib import Path
 
 import yaml
 
+from .lock import check_not_being_written
 from .mcap_io import ROSBAG2_RECORD, ROSBAG2_RECORD_KEY, McapFileWriter
 from .metadata import BagMetadata, FileInfo, TopicInfo, read_metadata_yaml, write_metadata_yaml
+from .paths import LOCK_FILENAME, resolve_bag
 from .reader import FileSummary, _summary_from_index, scan_file, storage_files
 
 RECOVERED_KEY = "spinner_lab.recovered_files"
@@ -31,6 +35,18 @@ class RecoverResult:
 def _rewrite(path: Path, keep_backup: bool) -> FileSummary:
     """Copy every readable record of ``path`` into a fresh, finished MCAP file in its place."""
     tmp = path.with_name(path.name + ".recovering")
+    try:
+        summary = _write_recovered(path, tmp)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    if keep_backup:
+        path.replace(path.with_name(path.name + ".damaged"))
+    tmp.replace(path)
+    return summary
+
+
+def _write_recovered(path: Path, tmp: Path) -> FileSummary:
     summary, messages = scan_file(path)
     with open(tmp, "wb") as stream:
         out = McapFileWriter(stream)
@@ -59,9 +75,6 @@ def _rewrite(path: Path, keep_backup: bool) -> FileSummary:
             custom_data=_custom_data_from_records([summary]),
         ))
         out.finish()
-    if keep_backup:
-        path.replace(path.with_name(path.name + ".damaged"))
-    tmp.replace(path)
     return summary
 
 
@@ -76,13 +89,23 @@ def _custom_data_from_records(summaries: list[FileSummary]) -> dict[str, str]:
     return {}
 
 
-def recover(bag_dir: str | Path, keep_backup: bool = True) -> RecoverResult:
-    """Make ``bag_dir`` a valid rosbag2 session again; returns what was done."""
-    bag_dir = Path(bag_dir)
-    if not bag_dir.is_dir():
-        raise NotADirectoryError(f"{bag_dir}: recover needs a session directory")
-    files, _, warnings = storage_files(bag_dir)
+def recover(path: str | Path, keep_backup: bool = True) -> RecoverResult:
+    """Make a session valid again: a session or bag directory (all its files and metadata.yaml),
+    or one ``.mcap`` file; returns what was done.
+
+    SessionLockedError (a ValueError) if its writer still runs; OSError if rewriting fails.
+    """
+    where = resolve_bag(path)
+    bag_dir = where.bag_dir
+    stale = check_not_being_written(bag_dir or where.bag.parent)
+    if bag_dir is None:  # a lone .mcap file: no directory to describe
+        files, warnings = [where.bag], []
+    else:
+        files, _, warnings = storage_files(bag_dir)
     result = RecoverResult(metadata=BagMetadata(), warnings=[w for w in warnings if "recover" not in w])
+    if stale is not None:
+        result.warnings.append(f"{bag_dir or where.bag.parent}: its writer ({stale.describe()}) is no longer "
+                               f"running; lock removed")
     summaries: list[FileSummary] = []
     for path in files:
         summary = _summary_from_index(path)
@@ -92,7 +115,7 @@ def recover(bag_dir: str | Path, keep_backup: bool = True) -> RecoverResult:
             result.warnings.extend(summary.warnings)
         summaries.append(summary)
     try:
-        custom_data = read_metadata_yaml(bag_dir).custom_data
+        custom_data = read_metadata_yaml(bag_dir).custom_data if bag_dir else _custom_data_from_records(summaries)
     except (ValueError, OSError):
         custom_data = _custom_data_from_records(summaries)
     if result.rewritten:
@@ -108,5 +131,7 @@ def recover(bag_dir: str | Path, keep_backup: bool = True) -> RecoverResult:
                                    duration_ns=max(0, s.end_ns - s.start_ns), message_count=s.message_count))
     result.metadata = BagMetadata(files=file_infos, topics=list(topics.values()), topic_message_counts=counts,
                                   custom_data=custom_data)
-    write_metadata_yaml(bag_dir, result.metadata)
+    if bag_dir is not None:
+        write_metadata_yaml(bag_dir, result.metadata)
+    (files[0].parent / LOCK_FILENAME).unlink(missing_ok=True)
     return result

@@ -6,11 +6,14 @@ A publisher process sends, for the duration: /camera/image_raw (sensor_msgs/Imag
 1280x1024 mono8, 30 Hz, reliable), /shaker/accel (std_msgs/Float64MultiArray, 2 x 1000
 samples per 0.1 s block = 10 kHz two-channel), /shaker/state (Float64MultiArray, 8
 values, 100 Hz) and /spinners/state (Float64MultiArray, 12 values, 30 Hz). The
-recorder (spinner_lab.recorder, its own process) records them. Printed: messages
-sent vs recorded (drops), the recorder's CPU (% of one core), peak RSS, payload and
-file write rates; and, in the same run, the baselines, in MiB per CPU-second: the same
-camera payload written without DDS by mcap's stock Writer (zstd level 3), by the
-session's own MCAP writer (zstd level 1), and by plain file writes.
+recorder (spinner_lab.recorder, its own process) records them, twice in the same run:
+with the session's own MCAP chunk writer (zstd level 1) and with mcap's stock
+``mcap.writer.Writer`` in its place (zstd at its fixed level 3; the same file layout).
+Printed for each: messages sent vs recorded (drops), the recorder's CPU (% of one
+core), MiB of payload per CPU-second, peak RSS, payload and file write rates; then
+the storage-only baselines, in MiB per CPU-second: the same camera payload written
+without DDS by mcap's stock Writer, by the session's own writer, and by plain file
+writes; and the load average, since other processes share the machine.
 """
 
 from __future__ import annotations
@@ -125,6 +128,75 @@ def proc_rss_mb(pid: int) -> float:
     return 0.0
 
 
+def run_recorder_with_stock_writer(argv: list[str]) -> int:
+    """The recorder with mcap's stock Writer in place of the session's own chunk writer."""
+    from mcap.writer import CompressionType, Writer
+    from spinner_lab import recorder
+    from spinner_lab.session import mcap_io
+
+    class StockWriter(Writer):
+        def __init__(self, stream, *, chunk_size_bytes: int, compression: str = "zstd", zstd_level: int = 1) -> None:
+            super().__init__(stream, chunk_size=chunk_size_bytes,
+                             compression=CompressionType.ZSTD if compression == "zstd" else CompressionType.NONE)
+
+    mcap_io.ChunkedMcapWriter = StockWriter
+    return recorder.main(argv)
+
+
+def record_once(writer: str, duration_s: float, env: dict[str, str], tmp: Path) -> dict:
+    """One recording of the target load with ``writer`` ("session" or "mcap"); its figures."""
+    bag = tmp / f"bench_{writer}"
+    rec_args = ["--out", str(bag), "--topics", *TOPICS, "--discovery-period-s", "0.2"]
+    cmd = ([sys.executable, "-m", "spinner_lab.recorder"] if writer == "session"
+           else [sys.executable, __file__, "--stock-writer-recorder", "--"])
+    recorder = subprocess.Popen([*cmd, *rec_args], env=env, stderr=subprocess.PIPE, text=True)
+    publisher = subprocess.Popen([sys.executable, __file__, "--publisher", "--duration-s", str(duration_s)],
+                                 env=env, stdout=subprocess.PIPE, text=True)
+    peak_rss, cpu0, t_cpu0 = 0.0, None, None
+    while publisher.poll() is None:
+        time.sleep(0.5)
+        peak_rss = max(peak_rss, proc_rss_mb(recorder.pid))
+        if cpu0 is None and sum(p.stat().st_size for p in bag.glob("*.mcap")) > 2**20:
+            cpu0, t_cpu0 = proc_cpu_s(recorder.pid), time.monotonic()  # data is flowing
+    cpu1, t_cpu1 = proc_cpu_s(recorder.pid), time.monotonic()
+    report = json.loads(publisher.stdout.read().strip().splitlines()[-1])
+    time.sleep(1.0)
+    recorder.send_signal(subprocess.signal.SIGINT)
+    _, rec_err = recorder.communicate(timeout=120)
+    if recorder.returncode != 0:
+        raise RuntimeError(f"recorder ({writer} writer) failed:\n{rec_err}")
+    from spinner_lab.session import SessionReader
+
+    reader = SessionReader(bag)
+    counts = reader.message_counts()
+    elapsed = report["elapsed_s"]
+    payload_mb = sum(len(p[0]) * report["sent"][t] for t, p in serialized_payloads().items()) / 2**20
+    cpu_pct = 100 * (cpu1 - (cpu0 or 0)) / (t_cpu1 - (t_cpu0 or t_cpu1 - elapsed))
+    return {
+        "sent": report["sent"], "counts": counts, "elapsed_s": elapsed, "cpu_pct": cpu_pct, "peak_rss": peak_rss,
+        "dropped": reader.bag_metadata.custom_data.get("spinner_lab.dropped_messages", "?"),
+        "payload_mb": payload_mb, "file_mb": sum(p.stat().st_size for p in reader.files) / 2**20,
+        "load": os.getloadavg()[0],
+    }
+
+
+def print_recording(name: str, r: dict) -> float:
+    """Print one recording's figures; returns its MiB of payload per CPU-second."""
+    elapsed = r["elapsed_s"]
+    print(f"{name}: {elapsed:.1f} s, load average {r['load']:.1f}")
+    for topic, n_sent in r["sent"].items():
+        n = r["counts"].get(topic, 0)
+        print(f"  {topic:<20} sent {n_sent:6d}  recorded {n:6d}  lost {n_sent - n:4d}")
+    total_lost = sum(n - r["counts"].get(t, 0) for t, n in r["sent"].items())
+    rate = (r["payload_mb"] / elapsed) / (r["cpu_pct"] / 100)
+    print(f"  messages lost: {total_lost} (recorder-counted drops: {r['dropped']})")
+    print(f"  recorder CPU: {r['cpu_pct']:.0f} % of one core; peak RSS {r['peak_rss']:.0f} MiB")
+    print(f"  payload rate: {r['payload_mb'] / elapsed:.1f} MiB/s; file write rate {r['file_mb'] / elapsed:.1f} MiB/s "
+          f"(compression ratio {r['payload_mb'] / r['file_mb']:.2f})")
+    print(f"  recorder (DDS + storage): {rate:.0f} MiB per CPU-second")
+    return rate
+
+
 def baseline_rates(payloads: dict[str, list[bytes]], seconds: float, tmp: Path) -> dict[str, float]:
     """MiB per CPU-second of writing the camera frames of ``seconds`` without DDS, three ways."""
     from mcap.writer import CompressionType, Writer
@@ -164,60 +236,35 @@ def baseline_rates(payloads: dict[str, list[bytes]], seconds: float, tmp: Path) 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration-s", type=float, default=30.0)
+    parser.add_argument("--duration-s", type=float, default=30.0, help="length of each of the two recordings")
     parser.add_argument("--publisher", action="store_true", help=argparse.SUPPRESS)
-    args = parser.parse_args()
+    parser.add_argument("--stock-writer-recorder", action="store_true", help=argparse.SUPPRESS)
+    args, rest = parser.parse_known_args()
     if args.publisher:
         run_publisher(args.duration_s)
         return 0
+    if args.stock_writer_recorder:
+        return run_recorder_with_stock_writer(rest[1:] if rest[:1] == ["--"] else rest)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SPINNER_LAB), os.environ.get("PYTHONPATH", "")])}
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp_name:
         tmp = Path(tmp_name)
-        bag = tmp / "bench_session"
-        recorder = subprocess.Popen([sys.executable, "-m", "spinner_lab.recorder", "--out", str(bag),
-                                     "--topics", *TOPICS, "--discovery-period-s", "0.2"],
-                                    env=env, stderr=subprocess.PIPE, text=True)
-        publisher = subprocess.Popen([sys.executable, __file__, "--publisher", "--duration-s", str(args.duration_s)],
-                                     env=env, stdout=subprocess.PIPE, text=True)
-        peak_rss, cpu0, t_cpu0 = 0.0, None, None
-        while publisher.poll() is None:
-            time.sleep(0.5)
-            peak_rss = max(peak_rss, proc_rss_mb(recorder.pid))
-            if cpu0 is None and sum(p.stat().st_size for p in bag.glob("*.mcap")) > 2**20:
-                cpu0, t_cpu0 = proc_cpu_s(recorder.pid), time.monotonic()  # data is flowing
-        cpu1, t_cpu1 = proc_cpu_s(recorder.pid), time.monotonic()
-        report = json.loads(publisher.stdout.read().strip().splitlines()[-1])
-        time.sleep(1.0)
-        recorder.send_signal(subprocess.signal.SIGINT)
-        _, rec_err = recorder.communicate(timeout=120)
-        if recorder.returncode != 0:
-            print(rec_err, file=sys.stderr)
+        try:
+            own = record_once("session", args.duration_s, env, tmp)
+            stock = record_once("mcap", args.duration_s, env, tmp)
+        except RuntimeError as exc:
+            print(exc, file=sys.stderr)
             return 1
-        from spinner_lab.session import SessionReader
-
-        reader = SessionReader(bag)
-        counts = reader.message_counts()
-        dropped_field = reader.bag_metadata.custom_data.get("spinner_lab.dropped_messages", "?")
-        file_mb = sum(p.stat().st_size for p in reader.files) / 2**20
-        payload_mb = sum(len(p[0]) * report["sent"][t] for t, p in serialized_payloads().items()) / 2**20
-        elapsed = report["elapsed_s"]
-        cpu_pct = 100 * (cpu1 - (cpu0 or 0)) / (t_cpu1 - (t_cpu0 or t_cpu1 - elapsed))
         baselines = baseline_rates(serialized_payloads(), min(args.duration_s, 10.0), tmp)
-    print(f"duration: {elapsed:.1f} s (requested {args.duration_s:g} s)")
-    for topic, n_sent in report["sent"].items():
-        print(f"  {topic:<20} sent {n_sent:6d}  recorded {counts.get(topic, 0):6d}  "
-              f"lost {n_sent - counts.get(topic, 0):4d}")
-    total_lost = sum(n - counts.get(t, 0) for t, n in report["sent"].items())
-    print(f"messages lost: {total_lost} (recorder-counted drops: {dropped_field})")
-    print(f"recorder CPU: {cpu_pct:.0f} % of one core; peak RSS {peak_rss:.0f} MiB")
-    print(f"payload rate: {payload_mb / elapsed:.1f} MiB/s; file write rate {file_mb / elapsed:.1f} MiB/s "
-          f"(compression ratio {payload_mb / file_mb:.2f})")
-    recorder_rate = (payload_mb / elapsed) / (cpu_pct / 100)
-    print(f"recorder (DDS + storage): {recorder_rate:.0f} MiB per CPU-second")
+    print(f"duration: {own['elapsed_s']:.1f} s per recording (requested {args.duration_s:g} s)")
+    recorder_rate = print_recording("recorder, session MCAP writer (zstd 1)", own)
+    stock_rate = print_recording("recorder, mcap stock Writer (zstd 3)", stock)
+    print(f"session writer / stock Writer: {recorder_rate / stock_rate:.2f} x the MiB per CPU-second, "
+          f"{own['cpu_pct']:.0f} % vs {stock['cpu_pct']:.0f} % of one core at the target")
     for name, rate in baselines.items():
         print(f"  baseline {name:<28} {rate:7.0f} MiB/CPU-s  (recorder / baseline = {recorder_rate / rate:.2f})")
+    print(f"load average now: {', '.join(f'{x:.1f}' for x in os.getloadavg())} (1, 5, 15 min)")
     return 0
 
 

@@ -3,9 +3,10 @@
 Thin: subscriptions and diagnostics here; storage in :mod:`spinner_lab.session`.
 Topics are discovered by polling the graph; each subscription's QoS is adapted to
 its publishers as rosbag2 does. log_time = receive time (node clock time with
-use_sim_time), publish_time = the source timestamp. Drops (queue full, DDS
-message-lost events) are counted, published on ``diagnostics`` at 1 Hz and stored
-in metadata.yaml ``custom_data``. Stops cleanly on SIGINT/SIGTERM; stops with a
+use_sim_time), publish_time = the source timestamp. Drops (the writer more than
+``--max-queue-s`` behind, DDS message-lost events) are counted per topic, published on
+``diagnostics`` at 1 Hz and stored in metadata.yaml ``custom_data``. The session
+directory holds the recorder's lock while it records. Stops cleanly on SIGINT/SIGTERM; stops with a
 clear error (exit code 1) when writing fails, leaving a recoverable file.
 """
 
@@ -31,6 +32,7 @@ from spinner_common.node_utils import split_ros_args
 from spinner_lab import __version__
 from spinner_lab.ros_qos import from_rclpy, to_rclpy
 from spinner_lab.session import RUN_RECORD, QueuedWriter, SessionWriter, TopicInfo, adapt_subscription_qos
+from spinner_lab.session.queued_writer import check_queue_bounds
 from spinner_lab.session.schema import message_definition, type_hash
 from spinner_lab.session_options import add_recorder_arguments
 
@@ -150,6 +152,7 @@ class RecorderNode(Node):
             status.level, status.message = DiagnosticStatus.OK, "recording"
         values = {"topics": len(self._recorded), "messages_written": stats.messages_written,
                   "bytes_written": stats.bytes_written, "queued_bytes": stats.queued_bytes,
+                  "queued_s": f"{stats.queued_s:.3f}", "peak_queued_bytes": stats.peak_queued_bytes,
                   "dropped_messages": n_dropped}
         values.update({f"dropped{t}": n for t, n in sorted(stats.dropped.items())})
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
@@ -168,13 +171,21 @@ def run_recorder(args: argparse.Namespace, ros_args: list[str] | None = None) ->
             yaml.safe_load(run_description)
         except (OSError, yaml.YAMLError) as exc:
             raise ValueError(f"--run-description {args.run_description}: not a readable YAML file ({exc})") from exc
-    session = SessionWriter(
-        args.out,
-        max_file_size_bytes=int(args.max_file_size_mb * 2**20),
-        max_file_duration_s=args.max_file_duration_s,
-        flush_interval_s=args.flush_interval_s,
-        compression=args.compression,
-    )
+    max_queue_bytes = int(args.max_queue_mb * 2**20)
+    check_queue_bounds(args.max_queue_s, max_queue_bytes)
+    try:
+        session = SessionWriter(
+            args.out,
+            max_file_size_bytes=int(args.max_file_size_mb * 2**20),
+            max_file_duration_s=args.max_file_duration_s,
+            flush_interval_s=args.flush_interval_s,
+            compression=args.compression,
+            zstd_level=args.zstd_level,
+        )
+    except FileExistsError:
+        raise
+    except OSError as exc:
+        raise ValueError(f"--out {args.out}: cannot start the session ({exc.strerror or exc})") from exc
     parameters = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()
                   if isinstance(v, str | int | float | list | Path | type(None)) and k != "verb"}
     session.add_session_record(RUN_RECORD, {
@@ -183,7 +194,7 @@ def run_recorder(args: argparse.Namespace, ros_args: list[str] | None = None) ->
         "recorder_parameters": yaml.safe_dump(parameters, sort_keys=True),
         "command_line": " ".join(sys.argv),
     })
-    writer = QueuedWriter(session, max_queue_bytes=int(args.max_queue_mb * 2**20))
+    writer = QueuedWriter(session, max_queue_s=args.max_queue_s, max_queue_bytes=max_queue_bytes)
     ros_args = list(ros_args or ["recorder"])
     if args.use_sim_time:
         ros_args += ["--ros-args", "-p", "use_sim_time:=true"]

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from spinner_lab.session.mcap_io import DEFAULT_ZSTD_LEVEL
+
 SESSION_PATH_HELP = "session directory (as `spinner-lab run` prints it), its bag directory, or a .mcap file"
 
 
@@ -20,10 +22,17 @@ def add_recorder_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-file-size-mb", type=float, default=0.0, help="split files at this size (0 = never)")
     parser.add_argument("--max-file-duration-s", type=float, default=0.0, help="split files at this age")
     parser.add_argument("--depth", type=int, default=1000, help="subscription queue depth (messages)")
-    parser.add_argument("--max-queue-mb", type=float, default=1024.0, help="writer queue bound before dropping")
+    parser.add_argument("--max-queue-s", type=float, default=0.5,
+                        help="drop (counted per topic) rather than queue more than this much data for the disk; "
+                             "a SIGKILL loses at most about this plus --flush-interval-s of received data")
+    parser.add_argument("--max-queue-mb", type=float, default=1024.0,
+                        help="memory cap of the writer queue (drops beyond it as well)")
     parser.add_argument("--flush-interval-s", type=float, default=0.5, help="longest time between flushes")
     parser.add_argument("--discovery-period-s", type=float, default=0.5, help="graph poll period")
     parser.add_argument("--compression", choices=("zstd", "none"), default="zstd", help="MCAP chunk compression")
+    parser.add_argument("--zstd-level", type=int, default=DEFAULT_ZSTD_LEVEL, choices=range(-7, 23), metavar="LEVEL",
+                        help="zstd level, -7..22 (default %(default)s: fast; higher levels give slightly smaller "
+                             "files for much more CPU, and drop data when the compressor cannot keep up)")
     parser.add_argument("--use-sim-time", action="store_true",
                         help="log time from /clock (sets the use_sim_time parameter)")
     parser.add_argument("--run-description", type=Path, default=None,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import threading
 import time
 
 import pytest
@@ -181,3 +182,63 @@ def test_info_reads_a_non_mcap_file_with_a_clear_warning(tmp_path):
     bad.write_bytes(b"this is not an mcap file at all")
     info = session_info(bad)
     assert info.message_count == 0 and any("not an MCAP file" in w for w in info.warnings)
+
+
+class StalledDisk:
+    """A real file whose writes block until ``release`` (a disk that has stopped keeping up)."""
+
+    def __init__(self, path) -> None:
+        self._f = open(path, "wb")
+        self.stalled = threading.Event()
+        self._go = threading.Event()
+        self._go.set()
+
+    def stall(self) -> None:
+        self._go.clear()
+
+    def release(self) -> None:
+        self._go.set()
+
+    def write(self, b) -> int:
+        if not self._go.is_set():
+            self.stalled.set()
+            self._go.wait(30)
+        return self._f.write(b)
+
+    def flush(self) -> None:
+        self._f.flush()
+
+    def close(self) -> None:
+        self._f.close()
+
+
+def test_a_stalled_writer_drops_per_topic_once_its_queue_holds_max_queue_s_of_data(tmp_path):
+    disks = []
+    session = SessionWriter(tmp_path / "slow", chunk_size_bytes=1024,
+                            opener=lambda p: disks.append(StalledDisk(p)) or disks[-1])
+    clock = FakeClock()
+    q = QueuedWriter(session, max_queue_s=0.5, clock=clock)
+    q.add_topic(topic("/camera", STRING))
+    q.add_topic(topic("/chatter", STRING))
+    frame = string_cdr("f" * 4000)  # one frame fills a chunk: its write reaches the (stalled) disk
+    disks[0].stall()
+    assert q.submit("/camera", frame, 0, 0)
+    assert disks[0].stalled.wait(10)  # the writer thread is now stuck in the disk
+    accepted = {"/camera": [], "/chatter": []}
+    for k in range(100):  # 10 s of data at 10 Hz per topic while the disk is stuck
+        clock.t = 0.1 * (k + 1)
+        for name, data in (("/camera", frame), ("/chatter", string_cdr(f"m{k}"))):
+            if q.submit(name, data, k + 1, k + 1):
+                accepted[name].append(k)
+    stats = q.stats()
+    assert accepted == {"/camera": [0, 1, 2, 3, 4], "/chatter": [0, 1, 2, 3, 4]}  # 0.1 .. 0.5 s after the first
+    assert stats.dropped == {"/camera": 95, "/chatter": 95}
+    # the frame being written plus 0.5 s of both topics, not 10 s of frames
+    assert stats.peak_queued_bytes == 6 * len(frame) + 5 * len(string_cdr("m0"))
+    assert stats.queued_s == pytest.approx(9.9)
+    disks[0].release()
+    stats = q.close()
+    assert stats.messages_written == 11 and not stats.error
+    custom = SessionReader(tmp_path / "slow").bag_metadata.custom_data
+    assert custom["spinner_lab.dropped_messages"] == "190"
+    assert custom["spinner_lab.dropped_messages/camera"] == custom["spinner_lab.dropped_messages/chatter"] == "95"

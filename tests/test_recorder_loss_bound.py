@@ -1,0 +1,94 @@
+"""A real recorder whose compressor cannot keep up: it drops (counted per topic) instead of buffering,
+a SIGKILL loses at most about a second of what it had received, and its lock keeps `recover` off
+the live session and lets it take the dead one."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.serialization import deserialize_message
+from rosbags.rosbag2 import Reader as RosbagsReader
+from rosproc import PROCS, start_python, stop
+from spinner_common.verbs import run_verb
+from spinner_lab.session import SessionLockedError, SessionReader, recover
+from spinner_lab.session_cli import RecoverVerb
+
+pytestmark = pytest.mark.integration
+
+SPINNER_LAB = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "spinner_lab"
+ENV = {"PYTHONPATH": os.pathsep.join([str(SPINNER_LAB), os.environ.get("PYTHONPATH", "")])}
+WIDTH, HEIGHT, FPS = 640, 480, 60  # 17.6 MiB/s of frames; zstd level 15 compresses ~8 MiB per CPU-second
+FRAME_BYTES = WIDTH * HEIGHT
+
+
+def _rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return 0.0
+
+
+def _counter(message) -> int:
+    return int(bytes(message.data)[8:].rstrip(b"\0").decode()[1:])
+
+
+def test_a_slow_compressor_drops_per_topic_and_a_sigkill_loses_at_most_a_second(tmp_path, capsys):
+    bag = tmp_path / "slow"
+    recorder = subprocess.Popen(
+        [sys.executable, "-m", "spinner_lab.recorder", "--out", str(bag), "--zstd-level", "15",
+         "--topics", "/camera/image_raw", "/chatter", "/diagnostics", "--discovery-period-s", "0.2"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, **ENV})
+    publisher = start_python(PROCS / "publish_frames.py", str(WIDTH), str(HEIGHT), str(FPS), "12", env=ENV)
+    try:
+        deadline = time.monotonic() + 30
+        while not (bag / "slow_0.mcap").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(3.0)  # frames flow and the writer has fallen behind
+        rss = [_rss_mb(recorder.pid)]
+        with pytest.raises(SessionLockedError, match=f"still being recorded by pid {recorder.pid}"):
+            recover(bag)
+        assert run_verb(RecoverVerb, [str(bag)]) == 2
+        assert f"kill -INT {recorder.pid}" in capsys.readouterr().err
+        for _ in range(8):
+            time.sleep(0.5)
+            rss.append(_rss_mb(recorder.pid))
+        assert recorder.poll() is None, recorder.communicate()[1]
+        kill_ns = time.time_ns()
+        recorder.send_signal(signal.SIGKILL)
+        recorder.wait(timeout=10)
+        pub_out, pub_err = publisher.communicate(timeout=60)
+        assert publisher.returncode == 0, pub_err
+    finally:
+        stop(publisher)
+        stop(recorder)
+    published = json.loads(pub_out.strip().splitlines()[-1])
+    assert published["t_last_ns"] > kill_ns  # the publisher outlived the recorder
+    result = recover(bag)  # the dead recorder's lock no longer stands in the way
+    assert result.rewritten == ["slow_0.mcap"]
+    assert any("no longer running; lock removed" in w for w in result.warnings)
+    messages = list(SessionReader(bag).messages())
+    with RosbagsReader(bag) as reader:
+        assert reader.message_count == len(messages)
+    last_ns = max(m.log_time_ns for m in messages)
+    assert kill_ns - last_ns <= 1_000_000_000, f"lost the last {(kill_ns - last_ns) / 1e9:.2f} s before the kill"
+    # the writer really was behind: the recorder dropped, per topic, and said so on diagnostics
+    statuses = [s for m in messages if m.topic == "/diagnostics"
+                for s in deserialize_message(m.data, DiagnosticArray).status if "recorder" in s.name]
+    values = {kv.key: kv.value for kv in statuses[-1].values}
+    assert int(values["dropped/camera/image_raw"]) > 0 and int(values["dropped/chatter"]) > 0, values
+    assert int(values["dropped_messages"]) == sum(int(v) for k, v in values.items() if k.startswith("dropped/"))
+    chatter = [_counter(m) for m in messages if m.topic == "/chatter"]
+    assert any(b > a + 1 for a, b in itertools.pairwise(chatter))  # gaps where it dropped
+    # its queue held about 0.5 s of frames, not the backlog: memory stayed flat while it dropped
+    frames_per_queue = 0.5 * FPS * 1.5
+    assert int(values["peak_queued_bytes"]) <= frames_per_queue * (FRAME_BYTES + 100) + 100_000, values
+    assert max(rss) - rss[0] < 0.5 * FPS * FRAME_BYTES / 2**20 * 1.5, rss

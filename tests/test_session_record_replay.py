@@ -79,13 +79,24 @@ def test_recording_is_byte_identical_and_opens_in_rosbags_and_mcap(tmp_path):
     assert latched.offered_qos_profiles[0].durability == "transient_local"
 
 
+def _messages_on_disk(bag: Path) -> int:
+    """Messages readable from a session being written (0 before its first flush)."""
+    try:
+        return sum(SessionReader(bag).message_counts().values())
+    except (FileNotFoundError, ValueError):
+        return 0
+
+
 def test_sigkill_loses_at_most_the_last_second_and_recover_repairs(tmp_path):
     bag = tmp_path / "killed"
     recorder = start_module("spinner_lab.recorder", "--out", str(bag), "--topics", "/chatter",
                             "--discovery-period-s", "0.2", "--flush-interval-s", "0.5")
     publisher = start_python(PROCS / "publish_std_topics.py", "1", "100", "5.0", "chatter", env=ENV)
     try:
-        time.sleep(4.5)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and _messages_on_disk(bag) < 100:  # a second of chatter is on disk
+            time.sleep(0.2)
+        time.sleep(1.0)
         kill_ns = time.time_ns()
         recorder.send_signal(signal.SIGKILL)
         recorder.wait(timeout=10)

@@ -6,12 +6,12 @@ A publisher process sends, for the duration: /camera/image_raw (sensor_msgs/Imag
 1280x1024 mono8, 30 Hz, reliable), /shaker/accel (std_msgs/Float64MultiArray, 2 x 1000
 samples per 0.1 s block = 10 kHz two-channel), /shaker/state (Float64MultiArray, 8
 values, 100 Hz) and /spinners/state (Float64MultiArray, 12 values, 30 Hz). The
-recorder (spinner_lab.recorder, its own process) records them, twice in the same run:
-with the session's own MCAP chunk writer (zstd level 1) and with mcap's stock
-``mcap.writer.Writer`` in its place (zstd at its fixed level 3; the same file layout).
-Printed for each: messages sent vs recorded (drops), the recorder's CPU (% of one
-core), MiB of payload per CPU-second, peak RSS, payload and file write rates; then
-the storage-only baselines, in MiB per CPU-second: the same camera payload written
+recorder (spinner_lab.recorder, its own process) records them; two recorders at once
+(same run, same messages, same machine load): one with the session's own MCAP chunk
+writer (zstd level 1), one with mcap's stock ``mcap.writer.Writer`` in its place (zstd
+at its fixed level 3; the same file layout). Printed for each: messages sent vs recorded
+(drops), the recorder's CPU (% of one core), MiB of payload per CPU-second, peak RSS,
+payload and file write rates; then the storage-only baselines, in MiB per CPU-second: the same camera payload written
 without DDS by mcap's stock Writer, by the session's own writer, and by plain file
 writes; and the load average, since other processes share the machine.
 """
@@ -77,8 +77,8 @@ def serialized_payloads() -> dict[str, list[bytes]]:
     return out
 
 
-def run_publisher(duration_s: float) -> None:
-    """The publisher process: pre-serialized messages at their rates, after the recorder matched."""
+def run_publisher(duration_s: float, subscribers: int) -> None:
+    """The publisher process: pre-serialized messages at their rates, after the recorders matched."""
     import rclpy
     from rclpy.node import Node
     from rclpy.qos import QoSProfile
@@ -93,7 +93,7 @@ def run_publisher(duration_s: float) -> None:
     pubs = {name: node.create_publisher(Image if "image" in name else Float64MultiArray, name,
                                         QoSProfile(depth=DATA_QOS_DEPTH)) for name in TOPICS}
     deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and min(p.get_subscription_count() for p in pubs.values()) < 1:
+    while time.monotonic() < deadline and min(p.get_subscription_count() for p in pubs.values()) < subscribers:
         rclpy.spin_once(node, timeout_sec=0.05)
     time.sleep(0.5)
     sent = dict.fromkeys(TOPICS, 0)
@@ -143,57 +143,70 @@ def run_recorder_with_stock_writer(argv: list[str]) -> int:
     return recorder.main(argv)
 
 
-def record_once(writer: str, duration_s: float, env: dict[str, str], tmp: Path) -> dict:
-    """One recording of the target load with ``writer`` ("session" or "mcap"); its figures."""
-    bag = tmp / f"bench_{writer}"
-    rec_args = ["--out", str(bag), "--topics", *TOPICS, "--discovery-period-s", "0.2"]
-    cmd = ([sys.executable, "-m", "spinner_lab.recorder"] if writer == "session"
-           else [sys.executable, __file__, "--stock-writer-recorder", "--"])
-    recorder = subprocess.Popen([*cmd, *rec_args], env=env, stderr=subprocess.PIPE, text=True)
-    publisher = subprocess.Popen([sys.executable, __file__, "--publisher", "--duration-s", str(duration_s)],
-                                 env=env, stdout=subprocess.PIPE, text=True)
-    peak_rss, cpu0, t_cpu0 = 0.0, None, None
+def record_together(writers: tuple[str, ...], duration_s: float, env: dict[str, str], tmp: Path) -> dict[str, dict]:
+    """Record the target load with one recorder per writer ("session", "mcap") at once; their figures."""
+    bags = {w: tmp / f"bench_{w}" for w in writers}
+    recorders = {}
+    for writer, bag in bags.items():
+        cmd = ([sys.executable, "-m", "spinner_lab.recorder"] if writer == "session"
+               else [sys.executable, __file__, "--stock-writer-recorder", "--"])
+        recorders[writer] = subprocess.Popen([*cmd, "--out", str(bag), "--topics", *TOPICS, "--discovery-period-s",
+                                              "0.2"], env=env, stderr=subprocess.PIPE, text=True)
+    publisher = subprocess.Popen([sys.executable, __file__, "--publisher", "--duration-s", str(duration_s),
+                                  "--subscribers", str(len(writers))], env=env, stdout=subprocess.PIPE, text=True)
+    peak_rss = dict.fromkeys(writers, 0.0)
+    cpu0: dict[str, float] = {}
+    t_cpu0 = None
     while publisher.poll() is None:
         time.sleep(0.5)
-        peak_rss = max(peak_rss, proc_rss_mb(recorder.pid))
-        if cpu0 is None and sum(p.stat().st_size for p in bag.glob("*.mcap")) > 2**20:
-            cpu0, t_cpu0 = proc_cpu_s(recorder.pid), time.monotonic()  # data is flowing
-    cpu1, t_cpu1 = proc_cpu_s(recorder.pid), time.monotonic()
+        for writer, rec in recorders.items():
+            peak_rss[writer] = max(peak_rss[writer], proc_rss_mb(rec.pid))
+        if t_cpu0 is None and all(sum(p.stat().st_size for p in b.glob("*.mcap")) > 2**20 for b in bags.values()):
+            cpu0 = {w: proc_cpu_s(r.pid) for w, r in recorders.items()}  # data is flowing into every bag
+            t_cpu0 = time.monotonic()
+    cpu1 = {w: proc_cpu_s(r.pid) for w, r in recorders.items()}
+    t_cpu1 = time.monotonic()
+    load = os.getloadavg()[0]
     report = json.loads(publisher.stdout.read().strip().splitlines()[-1])
     time.sleep(1.0)
-    recorder.send_signal(subprocess.signal.SIGINT)
-    _, rec_err = recorder.communicate(timeout=120)
-    if recorder.returncode != 0:
-        raise RuntimeError(f"recorder ({writer} writer) failed:\n{rec_err}")
     from spinner_lab.session import SessionReader
 
-    reader = SessionReader(bag)
-    counts = reader.message_counts()
-    elapsed = report["elapsed_s"]
-    payload_mb = sum(len(p[0]) * report["sent"][t] for t, p in serialized_payloads().items()) / 2**20
-    cpu_pct = 100 * (cpu1 - (cpu0 or 0)) / (t_cpu1 - (t_cpu0 or t_cpu1 - elapsed))
-    return {
-        "sent": report["sent"], "counts": counts, "elapsed_s": elapsed, "cpu_pct": cpu_pct, "peak_rss": peak_rss,
-        "dropped": reader.bag_metadata.custom_data.get("spinner_lab.dropped_messages", "?"),
-        "payload_mb": payload_mb, "file_mb": sum(p.stat().st_size for p in reader.files) / 2**20,
-        "load": os.getloadavg()[0],
-    }
+    out = {}
+    sizes = {t: len(p[0]) for t, p in serialized_payloads().items()}
+    for writer, rec in recorders.items():
+        rec.send_signal(subprocess.signal.SIGINT)
+        _, rec_err = rec.communicate(timeout=120)
+        if rec.returncode != 0:
+            raise RuntimeError(f"recorder ({writer} writer) failed:\n{rec_err}")
+        reader = SessionReader(bags[writer])
+        counts = reader.message_counts()
+        elapsed = report["elapsed_s"]
+        window = t_cpu1 - (t_cpu0 or t_cpu1 - elapsed)
+        out[writer] = {
+            "sent": report["sent"], "counts": counts, "elapsed_s": elapsed, "peak_rss": peak_rss[writer],
+            "cpu_pct": 100 * (cpu1[writer] - cpu0.get(writer, 0.0)) / window,
+            "dropped": reader.bag_metadata.custom_data.get("spinner_lab.dropped_messages", "?"),
+            "payload_mb": sum(sizes[t] * n for t, n in report["sent"].items()) / 2**20,
+            "recorded_mb": sum(sizes[t] * counts.get(t, 0) for t in sizes) / 2**20,
+            "file_mb": sum(p.stat().st_size for p in reader.files) / 2**20, "load": load,
+        }
+    return out
 
 
 def print_recording(name: str, r: dict) -> float:
     """Print one recording's figures; returns its MiB of payload per CPU-second."""
     elapsed = r["elapsed_s"]
-    print(f"{name}: {elapsed:.1f} s, load average {r['load']:.1f}")
+    print(f"{name}:")
     for topic, n_sent in r["sent"].items():
         n = r["counts"].get(topic, 0)
         print(f"  {topic:<20} sent {n_sent:6d}  recorded {n:6d}  lost {n_sent - n:4d}")
     total_lost = sum(n - r["counts"].get(t, 0) for t, n in r["sent"].items())
-    rate = (r["payload_mb"] / elapsed) / (r["cpu_pct"] / 100)
+    rate = (r["recorded_mb"] / elapsed) / (r["cpu_pct"] / 100)
     print(f"  messages lost: {total_lost} (recorder-counted drops: {r['dropped']})")
     print(f"  recorder CPU: {r['cpu_pct']:.0f} % of one core; peak RSS {r['peak_rss']:.0f} MiB")
     print(f"  payload rate: {r['payload_mb'] / elapsed:.1f} MiB/s; file write rate {r['file_mb'] / elapsed:.1f} MiB/s "
-          f"(compression ratio {r['payload_mb'] / r['file_mb']:.2f})")
-    print(f"  recorder (DDS + storage): {rate:.0f} MiB per CPU-second")
+          f"(compression ratio {r['recorded_mb'] / r['file_mb']:.2f})")
+    print(f"  recorder (DDS + storage): {rate:.0f} MiB recorded per CPU-second")
     return rate
 
 
@@ -236,12 +249,13 @@ def baseline_rates(payloads: dict[str, list[bytes]], seconds: float, tmp: Path) 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration-s", type=float, default=30.0, help="length of each of the two recordings")
+    parser.add_argument("--duration-s", type=float, default=30.0)
+    parser.add_argument("--subscribers", type=int, default=1, help=argparse.SUPPRESS)
     parser.add_argument("--publisher", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--stock-writer-recorder", action="store_true", help=argparse.SUPPRESS)
     args, rest = parser.parse_known_args()
     if args.publisher:
-        run_publisher(args.duration_s)
+        run_publisher(args.duration_s, args.subscribers)
         return 0
     if args.stock_writer_recorder:
         return run_recorder_with_stock_writer(rest[1:] if rest[:1] == ["--"] else rest)
@@ -251,13 +265,14 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp_name:
         tmp = Path(tmp_name)
         try:
-            own = record_once("session", args.duration_s, env, tmp)
-            stock = record_once("mcap", args.duration_s, env, tmp)
+            both = record_together(("session", "mcap"), args.duration_s, env, tmp)
         except RuntimeError as exc:
             print(exc, file=sys.stderr)
             return 1
         baselines = baseline_rates(serialized_payloads(), min(args.duration_s, 10.0), tmp)
-    print(f"duration: {own['elapsed_s']:.1f} s per recording (requested {args.duration_s:g} s)")
+    own, stock = both["session"], both["mcap"]
+    print(f"duration: {own['elapsed_s']:.1f} s (requested {args.duration_s:g} s), both recorders at once; "
+          f"load average at the end {own['load']:.1f}")
     recorder_rate = print_recording("recorder, session MCAP writer (zstd 1)", own)
     stock_rate = print_recording("recorder, mcap stock Writer (zstd 3)", stock)
     print(f"session writer / stock Writer: {recorder_rate / stock_rate:.2f} x the MiB per CPU-second, "

@@ -37,6 +37,15 @@ def _rss_mb(pid: int) -> float:
     return 0.0
 
 
+def _seconds_on_disk(bag: Path) -> float:
+    """The span of receive times already readable from a session being written."""
+    try:
+        start_ns, end_ns = SessionReader(bag).time_range_ns()
+    except (FileNotFoundError, ValueError):
+        return 0.0
+    return (end_ns - start_ns) * 1e-9
+
+
 def _counter(message) -> int:
     return int(bytes(message.data)[8:].rstrip(b"\0").decode()[1:])
 
@@ -47,12 +56,11 @@ def test_a_slow_compressor_drops_per_topic_and_a_sigkill_loses_at_most_a_second(
         [sys.executable, "-m", "spinner_lab.recorder", "--out", str(bag), "--zstd-level", "15",
          "--topics", "/camera/image_raw", "/chatter", "/diagnostics", "--discovery-period-s", "0.2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, **ENV})
-    publisher = start_python(PROCS / "publish_frames.py", str(WIDTH), str(HEIGHT), str(FPS), "12", env=ENV)
+    publisher = start_python(PROCS / "publish_frames.py", str(WIDTH), str(HEIGHT), str(FPS), "14", env=ENV)
     try:
-        deadline = time.monotonic() + 30
-        while not (bag / "slow_0.mcap").exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        time.sleep(3.0)  # frames flow and the writer has fallen behind
+        deadline = time.monotonic() + 40
+        while _seconds_on_disk(bag) < 2.0 and time.monotonic() < deadline:
+            time.sleep(0.5)  # until frames flow and the writer has fallen behind
         rss = [_rss_mb(recorder.pid)]
         with pytest.raises(SessionLockedError, match=f"still being recorded by pid {recorder.pid}"):
             recover(bag)

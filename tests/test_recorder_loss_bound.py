@@ -26,7 +26,12 @@ pytestmark = pytest.mark.integration
 
 SPINNER_LAB = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "spinner_lab"
 ENV = {"PYTHONPATH": os.pathsep.join([str(SPINNER_LAB), os.environ.get("PYTHONPATH", "")])}
-WIDTH, HEIGHT, FPS = 640, 480, 60  # 17.6 MiB/s of frames; zstd level 15 compresses ~8 MiB per CPU-second
+# 22.5 MiB/s of frames, a chunk each; zstd level 15 compresses them at ~8 MiB per CPU-second (0.1 s a frame,
+# 0.3 s on a loaded machine). Few messages per second, so the recorder's receiving side keeps up under load.
+# What a SIGKILL loses is the queue wait (--max-queue-s) plus up to two chunk writes (the one under way and the
+# one before it); with this deliberately slow compressor those take up to 0.6 s, hence a 0.3 s queue for the
+# ~1 s bound (at the default zstd level 1 a chunk takes milliseconds and the default 0.5 s queue keeps it).
+WIDTH, HEIGHT, FPS, CHATTER_HZ = 1024, 768, 30, 20
 FRAME_BYTES = WIDTH * HEIGHT
 
 
@@ -37,15 +42,6 @@ def _rss_mb(pid: int) -> float:
     return 0.0
 
 
-def _seconds_on_disk(bag: Path) -> float:
-    """The span of receive times already readable from a session being written."""
-    try:
-        start_ns, end_ns = SessionReader(bag).time_range_ns()
-    except (FileNotFoundError, ValueError):
-        return 0.0
-    return (end_ns - start_ns) * 1e-9
-
-
 def _counter(message) -> int:
     return int(bytes(message.data)[8:].rstrip(b"\0").decode()[1:])
 
@@ -53,14 +49,14 @@ def _counter(message) -> int:
 def test_a_slow_compressor_drops_per_topic_and_a_sigkill_loses_at_most_a_second(tmp_path, capsys):
     bag = tmp_path / "slow"
     recorder = subprocess.Popen(
-        [sys.executable, "-m", "spinner_lab.recorder", "--out", str(bag), "--zstd-level", "15",
+        [sys.executable, "-m", "spinner_lab.recorder", "--out", str(bag), "--zstd-level", "15", "--max-queue-s", "0.3",
          "--topics", "/camera/image_raw", "/chatter", "/diagnostics", "--discovery-period-s", "0.2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, **ENV})
-    publisher = start_python(PROCS / "publish_frames.py", str(WIDTH), str(HEIGHT), str(FPS), "14", env=ENV)
+    publisher = start_python(PROCS / "publish_frames.py", str(WIDTH), str(HEIGHT), str(FPS), "14", str(CHATTER_HZ),
+                             env=ENV)
     try:
-        deadline = time.monotonic() + 40
-        while _seconds_on_disk(bag) < 2.0 and time.monotonic() < deadline:
-            time.sleep(0.5)  # until frames flow and the writer has fallen behind
+        assert publisher.stdout.readline().strip() == "publishing", publisher.communicate()[1]
+        time.sleep(2.5)  # frames flow and the writer has fallen behind
         rss = [_rss_mb(recorder.pid)]
         with pytest.raises(SessionLockedError, match=f"still being recorded by pid {recorder.pid}"):
             recover(bag)
@@ -96,7 +92,7 @@ def test_a_slow_compressor_drops_per_topic_and_a_sigkill_loses_at_most_a_second(
     assert int(values["dropped_messages"]) == sum(int(v) for k, v in values.items() if k.startswith("dropped/"))
     chatter = [_counter(m) for m in messages if m.topic == "/chatter"]
     assert any(b > a + 1 for a, b in itertools.pairwise(chatter))  # gaps where it dropped
-    # its queue held about 0.5 s of frames, not the backlog: memory stayed flat while it dropped
-    frames_per_queue = 0.5 * FPS * 1.5
+    # its queue held about 0.3 s of frames, not the backlog: memory stayed flat while it dropped
+    frames_per_queue = (0.3 + 0.3) * FPS * 1.5  # the queue's 0.3 s and the frame being compressed
     assert int(values["peak_queued_bytes"]) <= frames_per_queue * (FRAME_BYTES + 100) + 100_000, values
-    assert max(rss) - rss[0] < 0.5 * FPS * FRAME_BYTES / 2**20 * 1.5, rss
+    assert max(rss) - rss[0] < frames_per_queue * FRAME_BYTES / 2**20, rss

@@ -1,9 +1,10 @@
 """Publish camera-like frames and a numbered counter for recorder loss tests.
 
-Usage: publish_frames.py WIDTH HEIGHT FPS DURATION_S
+Usage: publish_frames.py WIDTH HEIGHT FPS DURATION_S [CHATTER_HZ]
 /camera/image_raw (sensor_msgs/Image mono8, WIDTH x HEIGHT, noisy so it compresses like
-a camera's, reliable, depth 10) at FPS and /chatter (String "m<i>", reliable) at 100 Hz,
-after one subscriber matched each. Prints one JSON line at the end:
+a camera's, reliable, depth 10) at FPS and /chatter (String "m<i>", reliable) at
+CHATTER_HZ (default 100), after one subscriber matched each. Prints "publishing" when it
+starts, and one JSON line at the end:
 {"sent": {topic: n}, "t_first_ns": ..., "t_last_ns": ...}.
 """
 
@@ -17,8 +18,6 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Image
 from std_msgs.msg import String
-
-CHATTER_HZ = 100.0
 
 
 def frames(width: int, height: int, n: int = 8) -> list[Image]:
@@ -36,6 +35,7 @@ def frames(width: int, height: int, n: int = 8) -> list[Image]:
 
 def main() -> None:
     width, height, fps, duration_s = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
+    chatter_hz = float(sys.argv[5]) if len(sys.argv) > 5 else 100.0
     images = frames(width, height)
     rclpy.init()
     node = Node("frame_publisher")
@@ -45,8 +45,9 @@ def main() -> None:
     while time.monotonic() < deadline and min(p.get_subscription_count() for p in pubs.values()) < 1:
         rclpy.spin_once(node, timeout_sec=0.05)
     time.sleep(0.5)
+    print("publishing", flush=True)
     sent = dict.fromkeys(pubs, 0)
-    periods = {"/camera/image_raw": 1.0 / fps, "/chatter": 1.0 / CHATTER_HZ}
+    periods = {"/camera/image_raw": 1.0 / fps, "/chatter": 1.0 / chatter_hz}
     start = time.monotonic()
     due = dict.fromkeys(pubs, start)
     t_first = t_last = 0

@@ -23,8 +23,9 @@ def add_recorder_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-file-duration-s", type=float, default=0.0, help="split files at this age")
     parser.add_argument("--depth", type=int, default=1000, help="subscription queue depth (messages)")
     parser.add_argument("--max-queue-s", type=float, default=0.5,
-                        help="drop (counted per topic) rather than queue more than this much data for the disk; "
-                             "a SIGKILL loses at most about this plus --flush-interval-s of received data")
+                        help="longest wait of a message for the disk: older ones are dropped (counted per topic) "
+                             "instead of buffered; a SIGKILL loses at most about this plus --flush-interval-s "
+                             "(and the writing of one chunk) of what was received")
     parser.add_argument("--max-queue-mb", type=float, default=1024.0,
                         help="memory cap of the writer queue (drops beyond it as well)")
     parser.add_argument("--flush-interval-s", type=float, default=0.5, help="longest time between flushes")

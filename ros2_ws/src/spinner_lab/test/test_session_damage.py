@@ -184,6 +184,12 @@ def test_info_reads_a_non_mcap_file_with_a_clear_warning(tmp_path):
     assert info.message_count == 0 and any("not an MCAP file" in w for w in info.warnings)
 
 
+def _wait_drained(q: QueuedWriter) -> None:
+    deadline = time.monotonic() + 10
+    while q.stats().queued_bytes and time.monotonic() < deadline:
+        time.sleep(0.01)
+
+
 class StalledDisk:
     """A real file whose writes block until ``release`` (a disk that has stopped keeping up)."""
 
@@ -236,9 +242,33 @@ def test_a_stalled_writer_drops_per_topic_once_its_queue_holds_max_queue_s_of_da
     # the frame being written plus 0.5 s of both topics, not 10 s of frames
     assert stats.peak_queued_bytes == 6 * len(frame) + 5 * len(string_cdr("m0"))
     assert stats.queued_s == pytest.approx(9.9)
-    disks[0].release()
+    disks[0].release()  # what waited 9.5 s and more would reach the file too late: dropped, not written
+    _wait_drained(q)
     stats = q.close()
-    assert stats.messages_written == 11 and not stats.error
+    assert stats.messages_written == 1 and not stats.error
     custom = SessionReader(tmp_path / "slow").bag_metadata.custom_data
-    assert custom["spinner_lab.dropped_messages"] == "190"
-    assert custom["spinner_lab.dropped_messages/camera"] == custom["spinner_lab.dropped_messages/chatter"] == "95"
+    assert custom["spinner_lab.dropped_messages"] == "200"
+    assert custom["spinner_lab.dropped_messages/camera"] == custom["spinner_lab.dropped_messages/chatter"] == "100"
+
+
+def test_the_writer_writes_what_waited_up_to_max_queue_s_and_drops_what_waited_longer(tmp_path):
+    disks = []
+    session = SessionWriter(tmp_path / "late", chunk_size_bytes=1024,
+                            opener=lambda p: disks.append(StalledDisk(p)) or disks[-1])
+    clock = FakeClock()
+    q = QueuedWriter(session, max_queue_s=0.5, clock=clock)
+    q.add_topic(topic("/camera", STRING))
+    q.add_topic(topic("/chatter", STRING))
+    disks[0].stall()
+    assert q.submit("/camera", string_cdr("f" * 4000), 0, 0)
+    assert disks[0].stalled.wait(10)  # the writer thread is stuck writing the frame
+    clock.t = 0.1
+    assert q.submit("/chatter", string_cdr("m0"), 1, 1)
+    clock.t = 0.2
+    assert q.submit("/chatter", string_cdr("m1"), 2, 2)
+    clock.t = 0.65  # m0 has waited 0.55 s, m1 0.45 s
+    disks[0].release()
+    _wait_drained(q)
+    stats = q.close()
+    assert stats.dropped == {"/chatter": 1} and stats.messages_written == 2
+    assert [m.data for m in SessionReader(tmp_path / "late").messages({"/chatter"})] == [string_cdr("m1")]

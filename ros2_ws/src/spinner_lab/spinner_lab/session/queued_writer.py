@@ -1,11 +1,14 @@
 """A time-bounded queue in front of a SessionWriter, drained by one writer thread.
 
-Callers (subscription callbacks) never block on disk. The queue holds at most
-``max_queue_s`` of data: while its oldest message has waited longer than that (the disk
-or the compressor cannot keep up), :meth:`QueuedWriter.submit` drops the new message,
-counted per topic, instead of buffering. ``max_queue_bytes`` caps memory as well. The
-thread flushes at least every ``flush_interval_s``, so a SIGKILL loses at most about
-``max_queue_s + flush_interval_s`` of what was received. A write error (a full disk)
+Callers (subscription callbacks) never block on disk. No message waits in the queue
+longer than ``max_queue_s``: when the disk or the compressor cannot keep up, the writer
+thread drops each message that has waited longer (it would reach the file too late; at
+:meth:`close` everything queued is written), and
+while the oldest queued message has waited longer (the writer is stuck), :meth:`QueuedWriter.submit`
+drops the new one instead of buffering it; both drops are counted per topic.
+``max_queue_bytes`` caps memory as well. The thread flushes at least every
+``flush_interval_s``, so a SIGKILL loses at most about ``max_queue_s + flush_interval_s``
+(plus the writing of one chunk) of what was received. A write error (a full disk)
 stops the thread; ``error`` then says why and the file is left as it is, recoverable up
 to its last complete chunk.
 """
@@ -147,11 +150,17 @@ class QueuedWriter:
                 if kind == "stop":
                     break
                 if kind == "msg":
-                    _, _, topic_name, data, log_ns, pub_ns = item
-                    w.write(topic_name, data, log_ns, pub_ns)
+                    queued_at, _, topic_name, data, log_ns, pub_ns = item
+                    with self._cond:  # when stopping, everything queued is written: nothing is late then
+                        stale = not self._stopping and self._clock() - queued_at > self._max_queue_s
+                    if not stale:
+                        w.write(topic_name, data, log_ns, pub_ns)
                     with self._cond:
                         self._queued_bytes -= len(data)
-                        self._written += 1
+                        if stale:
+                            self._dropped[topic_name] += 1
+                        else:
+                            self._written += 1
                 elif kind == "topic":
                     w.add_topic(item[2], item[3])
                 elif kind == "record":

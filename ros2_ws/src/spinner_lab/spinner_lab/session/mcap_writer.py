@@ -4,9 +4,17 @@ Same file structure as the MCAP specification's indexed layout: header; data sec
 of schemas/channels (inside chunks, so every chunk reads on its own), zstd chunks with
 CRCs each followed by its message indexes, metadata records; data end; summary
 (schemas, channels, statistics, chunk indexes, metadata indexes, summary offsets);
-footer with summary CRC. Level 1 compresses camera frames about five times faster
-than level 3 for a few percent larger chunks, which is what lets one Python process
-keep up with a 1280x1024 30 fps camera (see bench/bench_recorder.py).
+footer with summary CRC. API as ``mcap.writer.Writer``'s, so either can be swapped in.
+
+Why it is kept (bench/bench_recorder.py records the 1280x1024 30 fps + 10 kHz target
+with this writer and with mcap's stock Writer in its place, both at once on the same
+messages): level 1 compresses camera frames about four times cheaper than level 3 for
+a few percent larger files, so the recorder needs about half the CPU with it (27 % vs
+50 % of one core, 135 vs 57 MiB recorded per CPU-second, load average 15); on that
+loaded 2-core machine the stock Writer fell behind and dropped 23 % of the messages,
+this one 2 %; on a quiet machine both kept up (30 % vs 59 % of one core). The Rust
+writer of foxglove-sdk 0.30 is as cheap at level 1, but its channels log only a log
+time: the publish time (the source timestamp rosbag2 stores) would be lost.
 """
 
 from __future__ import annotations

@@ -6,14 +6,14 @@ A publisher process sends, for the duration: /camera/image_raw (sensor_msgs/Imag
 1280x1024 mono8, 30 Hz, reliable), /shaker/accel (std_msgs/Float64MultiArray, 2 x 1000
 samples per 0.1 s block = 10 kHz two-channel), /shaker/state (Float64MultiArray, 8
 values, 100 Hz) and /spinners/state (Float64MultiArray, 12 values, 30 Hz). The
-recorder (spinner_lab.recorder, its own process) records them; two recorders at once
-(same run, same messages, same machine load): one with the session's own MCAP chunk
-writer (zstd level 1), one with mcap's stock ``mcap.writer.Writer`` in its place (zstd
-at its fixed level 3; the same file layout). Printed for each: messages sent vs recorded
-(drops), the recorder's CPU (% of one core), MiB of payload per CPU-second, peak RSS,
-payload and file write rates; then the storage-only baselines, in MiB per CPU-second: the same camera payload written
-without DDS by mcap's stock Writer, by the session's own writer, and by plain file
-writes; and the load average, since other processes share the machine.
+recorder (spinner_lab.recorder, its own process) records them, twice in the same run
+(``--at-once``: both at the same time, on the same messages and load): with the
+session's own MCAP chunk writer (zstd level 1), and with mcap's stock
+``mcap.writer.Writer`` in its place (zstd at its fixed level 3; the same file layout).
+Printed for each: messages sent vs recorded (drops), the recorder's CPU (% of one core),
+MiB recorded per CPU-second, peak RSS, payload and file write rates, the load average;
+then the storage-only baselines, in MiB per CPU-second: the same camera payload written
+without DDS by mcap's stock Writer, by the session's own writer, and by plain file writes.
 """
 
 from __future__ import annotations
@@ -249,7 +249,9 @@ def baseline_rates(payloads: dict[str, list[bytes]], seconds: float, tmp: Path) 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration-s", type=float, default=30.0)
+    parser.add_argument("--duration-s", type=float, default=30.0, help="length of each recording")
+    parser.add_argument("--at-once", action="store_true",
+                        help="record with both writers at the same time (same messages, same load; twice the CPU)")
     parser.add_argument("--subscribers", type=int, default=1, help=argparse.SUPPRESS)
     parser.add_argument("--publisher", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--stock-writer-recorder", action="store_true", help=argparse.SUPPRESS)
@@ -265,16 +267,20 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp_name:
         tmp = Path(tmp_name)
         try:
-            both = record_together(("session", "mcap"), args.duration_s, env, tmp)
+            if args.at_once:
+                both = record_together(("session", "mcap"), args.duration_s, env, tmp)
+            else:
+                both = {**record_together(("session",), args.duration_s, env, tmp),
+                        **record_together(("mcap",), args.duration_s, env, tmp)}
         except RuntimeError as exc:
             print(exc, file=sys.stderr)
             return 1
         baselines = baseline_rates(serialized_payloads(), min(args.duration_s, 10.0), tmp)
     own, stock = both["session"], both["mcap"]
-    print(f"duration: {own['elapsed_s']:.1f} s (requested {args.duration_s:g} s), both recorders at once; "
-          f"load average at the end {own['load']:.1f}")
-    recorder_rate = print_recording("recorder, session MCAP writer (zstd 1)", own)
-    stock_rate = print_recording("recorder, mcap stock Writer (zstd 3)", stock)
+    print(f"duration: {own['elapsed_s']:.1f} s (requested {args.duration_s:g} s), "
+          f"{'both recorders at once' if args.at_once else 'one recording after the other'}")
+    recorder_rate = print_recording(f"recorder, session MCAP writer (zstd 1), load average {own['load']:.1f}", own)
+    stock_rate = print_recording(f"recorder, mcap stock Writer (zstd 3), load average {stock['load']:.1f}", stock)
     print(f"session writer / stock Writer: {recorder_rate / stock_rate:.2f} x the MiB per CPU-second, "
           f"{own['cpu_pct']:.0f} % vs {stock['cpu_pct']:.0f} % of one core at the target")
     for name, rate in baselines.items():

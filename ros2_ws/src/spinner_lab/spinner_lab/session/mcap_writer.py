@@ -7,14 +7,14 @@ CRCs each followed by its message indexes, metadata records; data end; summary
 footer with summary CRC. API as ``mcap.writer.Writer``'s, so either can be swapped in.
 
 Why it is kept (bench/bench_recorder.py records the 1280x1024 30 fps + 10 kHz target
-with this writer and with mcap's stock Writer in its place, both at once on the same
-messages): level 1 compresses camera frames about four times cheaper than level 3 for
-a few percent larger files, so the recorder needs about half the CPU with it (27 % vs
-50 % of one core, 135 vs 57 MiB recorded per CPU-second, load average 15); on that
-loaded 2-core machine the stock Writer fell behind and dropped 23 % of the messages,
-this one 2 %; on a quiet machine both kept up (30 % vs 59 % of one core). The Rust
-writer of foxglove-sdk 0.30 is as cheap at level 1, but its channels log only a log
-time: the publish time (the source timestamp rosbag2 stores) would be lost.
+with this writer and then with mcap's stock Writer in its place): level 1 compresses
+camera frames about four times cheaper than level 3 for a few percent larger files, so
+the recorder needs about half the CPU with it. On a loaded 2-core machine (load average
+10) it recorded every message at 27 % of one core (139 MiB per CPU-second) while the
+stock Writer, at 49 % (60 MiB per CPU-second), fell behind and dropped 30 % of them; on
+a quiet machine both kept up (30 % vs 59 % of one core). The Rust writer of
+foxglove-sdk 0.30 is as cheap at level 1, but its channels log only a log time: the
+publish time (the source timestamp rosbag2 stores) would be lost.
 """
 
 from __future__ import annotations

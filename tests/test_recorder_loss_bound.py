@@ -31,6 +31,8 @@ ENV = {"PYTHONPATH": os.pathsep.join([str(SPINNER_LAB), os.environ.get("PYTHONPA
 # What a SIGKILL loses is the queue wait (--max-queue-s) plus up to two chunk writes (the one under way and the
 # one before it); with this deliberately slow compressor those take up to 0.6 s, hence a 0.3 s queue for the
 # ~1 s bound (at the default zstd level 1 a chunk takes milliseconds and the default 0.5 s queue keeps it).
+# On a machine loaded far beyond its cores (load average > ~12 on 2) each frame's compression takes long enough
+# in wall time to break the 1 s; rerun it alone there.
 WIDTH, HEIGHT, FPS, CHATTER_HZ = 1024, 768, 30, 20
 FRAME_BYTES = WIDTH * HEIGHT
 

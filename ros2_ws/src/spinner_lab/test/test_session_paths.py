@@ -26,6 +26,8 @@ def test_session_dir_bag_dir_and_mcap_file_resolve_to_the_same_bag(tmp_path):
         assert (where.bag, where.bag_dir, where.run_yaml) == (bag, bag, run_yaml)
     where = resolve_bag(bag / "bag_0.mcap")
     assert (where.bag, where.bag_dir, where.run_yaml) == (bag / "bag_0.mcap", bag, run_yaml)
+    write_session(session / "old_bag", n=1)  # a second bag beside it: bag/ is the session's
+    assert resolve_bag(session).bag == bag
     lone = tmp_path / "copy.mcap"
     lone.write_bytes((bag / "bag_0.mcap").read_bytes())
     where = resolve_bag(lone)

@@ -14,8 +14,8 @@ import time
 from pathlib import Path
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.serialization import deserialize_message
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from probe import Probe
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosproc import PROCS, start_python, stop
 from spinner_common.verbs import run_verb
@@ -26,14 +26,14 @@ pytestmark = pytest.mark.integration
 
 SPINNER_LAB = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "spinner_lab"
 ENV = {"PYTHONPATH": os.pathsep.join([str(SPINNER_LAB), os.environ.get("PYTHONPATH", "")])}
-# 22.5 MiB/s of frames, a chunk each; zstd level 15 compresses them at ~8 MiB per CPU-second (0.1 s a frame,
-# 0.3 s on a loaded machine). Few messages per second, so the recorder's receiving side keeps up under load.
+# 34 MiB/s of smooth frames, a chunk each; zstd level 13 compresses them at ~20 MiB per CPU-second (40 ms a
+# frame, a few times that on a loaded machine). Few messages per second, so the receiving side keeps up under load.
 # What a SIGKILL loses is the queue wait (--max-queue-s) plus up to two chunk writes (the one under way and the
-# one before it); with this deliberately slow compressor those take up to 0.6 s, hence a 0.3 s queue for the
-# ~1 s bound (at the default zstd level 1 a chunk takes milliseconds and the default 0.5 s queue keeps it).
-# On a machine loaded far beyond its cores (load average > ~12 on 2) each frame's compression takes long enough
-# in wall time to break the 1 s; rerun it alone there.
-WIDTH, HEIGHT, FPS, CHATTER_HZ = 1024, 768, 30, 20
+# one before it); with this deliberately slow compressor those can take ~0.5 s on a loaded machine, hence a
+# 0.3 s queue for the ~1 s bound (at the default zstd level 1 a chunk takes milliseconds and the default 0.5 s
+# queue keeps it). On a machine loaded far beyond its cores the compression of each frame takes long enough in
+# wall time to break the 1 s; rerun it alone there.
+WIDTH, HEIGHT, FPS, CHATTER_HZ, NOISE = 1024, 768, 45, 20, 0
 FRAME_BYTES = WIDTH * HEIGHT
 
 
@@ -51,11 +51,13 @@ def _counter(message) -> int:
 def test_a_slow_compressor_drops_per_topic_and_a_sigkill_loses_at_most_a_second(tmp_path, capsys):
     bag = tmp_path / "slow"
     recorder = subprocess.Popen(
-        [sys.executable, "-m", "spinner_lab.recorder", "--out", str(bag), "--zstd-level", "15", "--max-queue-s", "0.3",
-         "--topics", "/camera/image_raw", "/chatter", "/diagnostics", "--discovery-period-s", "0.2"],
+        [sys.executable, "-m", "spinner_lab.recorder", "--out", str(bag), "--zstd-level", "13", "--max-queue-s", "0.3",
+         "--topics", "/camera/image_raw", "/chatter", "--discovery-period-s", "0.2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, **ENV})
     publisher = start_python(PROCS / "publish_frames.py", str(WIDTH), str(HEIGHT), str(FPS), "14", str(CHATTER_HZ),
-                             env=ENV)
+                             str(NOISE), env=ENV)
+    probe = Probe("loss_probe")
+    probe.listen(DiagnosticArray, "/diagnostics")
     try:
         assert publisher.stdout.readline().strip() == "publishing", publisher.communicate()[1]
         time.sleep(2.5)  # frames flow and the writer has fallen behind
@@ -65,7 +67,7 @@ def test_a_slow_compressor_drops_per_topic_and_a_sigkill_loses_at_most_a_second(
         assert run_verb(RecoverVerb, [str(bag)]) == 2
         assert f"kill -INT {recorder.pid}" in capsys.readouterr().err
         for _ in range(8):
-            time.sleep(0.5)
+            probe.spin_for(0.5)
             rss.append(_rss_mb(recorder.pid))
         assert recorder.poll() is None, recorder.communicate()[1]
         kill_ns = time.time_ns()
@@ -74,6 +76,7 @@ def test_a_slow_compressor_drops_per_topic_and_a_sigkill_loses_at_most_a_second(
         pub_out, pub_err = publisher.communicate(timeout=60)
         assert publisher.returncode == 0, pub_err
     finally:
+        probe.close()
         stop(publisher)
         stop(recorder)
     published = json.loads(pub_out.strip().splitlines()[-1])
@@ -87,14 +90,14 @@ def test_a_slow_compressor_drops_per_topic_and_a_sigkill_loses_at_most_a_second(
     last_ns = max(m.log_time_ns for m in messages)
     assert kill_ns - last_ns <= 1_000_000_000, f"lost the last {(kill_ns - last_ns) / 1e9:.2f} s before the kill"
     # the writer really was behind: the recorder dropped, per topic, and said so on diagnostics
-    statuses = [s for m in messages if m.topic == "/diagnostics"
-                for s in deserialize_message(m.data, DiagnosticArray).status if "recorder" in s.name]
+    statuses = [st for m in probe.msgs["/diagnostics"] for st in m.status if "recorder" in st.name]
     values = {kv.key: kv.value for kv in statuses[-1].values}
+    assert statuses[-1].level == DiagnosticStatus.WARN and "dropped" in statuses[-1].message
     assert int(values["dropped/camera/image_raw"]) > 0 and int(values["dropped/chatter"]) > 0, values
     assert int(values["dropped_messages"]) == sum(int(v) for k, v in values.items() if k.startswith("dropped/"))
     chatter = [_counter(m) for m in messages if m.topic == "/chatter"]
     assert any(b > a + 1 for a, b in itertools.pairwise(chatter))  # gaps where it dropped
     # its queue held about 0.3 s of frames, not the backlog: memory stayed flat while it dropped
-    frames_per_queue = (0.3 + 0.3) * FPS * 1.5  # the queue's 0.3 s and the frame being compressed
+    frames_per_queue = 2 * 0.3 * FPS * 1.5  # twice the queue's 0.3 s (frames in flight, bursts), +50 %
     assert int(values["peak_queued_bytes"]) <= frames_per_queue * (FRAME_BYTES + 100) + 100_000, values
     assert max(rss) - rss[0] < frames_per_queue * FRAME_BYTES / 2**20, rss

@@ -1,9 +1,10 @@
 """Publish camera-like frames and a numbered counter for recorder loss tests.
 
-Usage: publish_frames.py WIDTH HEIGHT FPS DURATION_S [CHATTER_HZ]
-/camera/image_raw (sensor_msgs/Image mono8, WIDTH x HEIGHT, noisy so it compresses like
-a camera's, reliable, depth 10) at FPS and /chatter (String "m<i>", reliable) at
-CHATTER_HZ (default 100), after one subscriber matched each. Prints "publishing" when it
+Usage: publish_frames.py WIDTH HEIGHT FPS DURATION_S [CHATTER_HZ [NOISE]]
+/camera/image_raw (sensor_msgs/Image mono8, WIDTH x HEIGHT, smooth illumination plus
+sensor noise of NOISE grey levels (default 6, so it compresses like a camera's), reliable,
+depth 10) at FPS and /chatter (String "m<i>", reliable) at CHATTER_HZ (default 100),
+after one subscriber matched each. Prints "publishing" when it
 starts, and one JSON line at the end:
 {"sent": {topic: n}, "t_first_ns": ..., "t_last_ns": ...}.
 """
@@ -20,12 +21,12 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
 
-def frames(width: int, height: int, n: int = 8) -> list[Image]:
+def frames(width: int, height: int, noise: float, n: int = 8) -> list[Image]:
     rng = np.random.default_rng(3)
     v, u = np.mgrid[0:height, 0:width]
     out = []
     for k in range(n):
-        img = 128 + 40 * np.cos(u / 50.0 + k) * np.cos(v / 70.0) + rng.normal(0, 6, u.shape)
+        img = 128 + 40 * np.cos(u / 50.0 + k) * np.cos(v / 70.0) + rng.normal(0, noise, u.shape)
         msg = Image(height=height, width=width, encoding="mono8", step=width)
         msg.header.frame_id = "camera"
         msg.data = np.clip(img, 0, 255).astype(np.uint8).tobytes()
@@ -36,7 +37,7 @@ def frames(width: int, height: int, n: int = 8) -> list[Image]:
 def main() -> None:
     width, height, fps, duration_s = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
     chatter_hz = float(sys.argv[5]) if len(sys.argv) > 5 else 100.0
-    images = frames(width, height)
+    images = frames(width, height, float(sys.argv[6]) if len(sys.argv) > 6 else 6.0)
     rclpy.init()
     node = Node("frame_publisher")
     pubs = {"/camera/image_raw": node.create_publisher(Image, "/camera/image_raw", QoSProfile(depth=10)),

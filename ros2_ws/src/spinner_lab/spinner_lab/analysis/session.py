@@ -19,14 +19,13 @@ import numpy as np
 import yaml
 
 from ..run_config import spinners_of
-from ..session import SessionReader
+from ..session import SessionReader, resolve_bag
 from .pair import PairSeries, TrackingError
 from .states import StateSample, pair_from_states, truth_error
 
 STATE_TOPIC = "spinners/state"
 TRUTH_TOPIC = "sim/ground_truth"
 STATE_TYPE = "spinner_interfaces/msg/SpinnerStateArray"
-RUN_DESCRIPTION_FILENAME = "run.yaml"
 
 
 @dataclass
@@ -37,22 +36,6 @@ class SessionRecord:
     truth: PairSeries | None = None
     tracking: TrackingError | None = None
     warnings: list[str] = field(default_factory=list)
-
-
-def locate_recording(path: Path) -> tuple[Path, Path | None]:
-    """The bag (directory or .mcap) of a session path, and its run.yaml if there is one."""
-    if path.is_file():
-        if path.suffix != ".mcap":
-            raise ValueError(f"{path}: not a session (expected a session or bag directory, or a .mcap file)")
-        return path, None
-    if (path / "bag").is_dir():
-        run_yaml = path / RUN_DESCRIPTION_FILENAME
-        return path / "bag", run_yaml if run_yaml.is_file() else None
-    if any(path.glob("*.mcap")) or (path / "metadata.yaml").exists():
-        run_yaml = path.parent / RUN_DESCRIPTION_FILENAME
-        return path, run_yaml if run_yaml.is_file() else None
-    raise ValueError(f"{path}: no recording here (expected run.yaml + bag/, a bag directory with metadata.yaml "
-                     f"and .mcap files, or a .mcap file)")
 
 
 def run_free_speed(run_yaml: Path | None, warnings: list[str]) -> float | None:
@@ -92,10 +75,11 @@ def state_sample(msg: Any) -> StateSample:
 
 def read_session_states(path: str | Path) -> tuple[list[StateSample], list[StateSample], Path | None, list[str]]:
     """Decoded ``spinners/state`` and ``sim/ground_truth`` samples, run.yaml path, warnings."""
-    path = Path(path)
-    if not path.exists():
-        raise ValueError(f"{path}: no such session directory or file")
-    bag, run_yaml = locate_recording(path)
+    try:
+        where = resolve_bag(path)
+    except FileNotFoundError as exc:
+        raise ValueError(str(exc)) from None
+    bag, run_yaml = where.bag, where.run_yaml
     warnings: list[str] = []
     try:
         reader = SessionReader(bag, on_warning=warnings.append)

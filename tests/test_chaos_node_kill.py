@@ -16,7 +16,7 @@ from chaos import alive, finish, kill_leftovers, read_topic, run_children, run_d
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 
-@pytest.mark.parametrize("victim", ["recorder", "shaker", "tracker", "sim"])
+@pytest.mark.parametrize("victim", ["recorder", "sync_monitor", "shaker", "tracker", "sim"])
 def test_a_killed_node_stops_the_run_names_it_and_leaves_a_readable_session(tmp_path, victim):
     output = "camera" if victim == "tracker" else "model"  # the tracker only runs on camera frames
     session = tmp_path / "session"
@@ -24,7 +24,7 @@ def test_a_killed_node_stops_the_run_names_it_and_leaves_a_readable_session(tmp_
     procs = []
     try:
         wait_for_clock(run, session)
-        procs = run_children(run, 4 if output == "camera" else 3)
+        procs = run_children(run, 5 if output == "camera" else 4)
         time.sleep(2.0)  # mid-run: data has been flowing into the recording for a while
         target = next(p for p in procs if f"__node:={victim}" in p.cmdline())
         target.send_signal(signal.SIGKILL)

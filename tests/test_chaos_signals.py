@@ -37,7 +37,7 @@ def test_a_signal_stops_the_run_cleanly_and_loses_nothing(tmp_path, how):
     procs, listener = [], None
     try:
         graph = wait_for_clock(run, session)
-        procs = run_children(run, 3)
+        procs = run_children(run, 4)
         listener = DomainNode(graph["domain_id"], "chaos_listener")
         listener.listen(SpinnerStateArray, "sim/ground_truth")
         assert listener.spin_until(lambda: len(listener.msgs["sim/ground_truth"]) >= 5, 60.0)

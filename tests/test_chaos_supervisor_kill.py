@@ -49,7 +49,7 @@ def test_a_hung_then_killed_supervisor_leaves_no_node_and_no_drive(tmp_path):
     procs, probe = [], None
     try:
         graph = wait_for_clock(run, session)
-        procs = run_children(run, 3)
+        procs = run_children(run, 4)
         probe = DomainNode(graph["domain_id"], "chaos_observer")
         probe.listen(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))  # the latest
         probe.listen(ShakerState, "shaker/state")

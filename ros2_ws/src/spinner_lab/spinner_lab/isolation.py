@@ -46,7 +46,7 @@ DOMAINS_ENV = "SPINNER_LAB_DOMAINS"
 DEFAULT_AUTO_DOMAINS = "1-101"
 
 LAB_TOPICS = ("shaker/state", "shaker/accel", "shaker/heartbeat", "camera/image_raw", "camera/camera_info",
-              "spinners/state", "sim/ground_truth", "clock")  # /clock matches "clock"
+              "spinners/state", "sim/ground_truth", "sync/state", "clock")  # /clock matches "clock"
 """Topics (in any namespace) whose publisher makes a node part of a lab graph."""
 
 LAB_SERVICES = ("shaker/set_drive", "shaker/stop", "sim/reset")

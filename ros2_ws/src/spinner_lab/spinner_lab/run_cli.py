@@ -178,12 +178,15 @@ class RunVerb(Verb):
         parser.add_argument("--out", type=Path, help="session directory (default: runs/<time>_<name>)")
         parser.add_argument("--duration-s", type=float, help="override the run's duration (simulated s in sim mode)")
         parser.add_argument("--no-analysis", action="store_true", help="skip the analysis after the run")
+        parser.add_argument("--view", action="store_true", help="also serve the live Foxglove view (prints its URL)")
 
     def main(self, args: argparse.Namespace) -> int:
         try:
             cfg = load(args.config)
             if args.duration_s is not None:
                 cfg = from_dict({**cfg.to_dict(), "duration_s": args.duration_s})
+            if args.view:
+                cfg = from_dict({**cfg.to_dict(), "view": {**cfg.to_dict()["view"], "enabled": True}})
             session = args.out or default_session_dir(cfg)
             if session.exists() and any(session.iterdir()):
                 raise CliError(f"session directory {session} exists and is not empty")
@@ -191,6 +194,9 @@ class RunVerb(Verb):
             graph, claim = claim_run_graph(cfg, str(session))  # GraphBusy names what is in the way
         except (ValueError, FileNotFoundError) as exc:  # GraphBusy is a ValueError
             raise CliError(str(exc)) from None
+        if cfg.view.enabled:
+            print(f"spinner-lab run: live view at {cfg.view.url} (Foxglove: Open connection > Foxglove WebSocket)",
+                  flush=True)
         try:
             session = session if args.out else create_unique_dir(session)
             status = run_session(cfg, session, graph=graph)
@@ -198,9 +204,11 @@ class RunVerb(Verb):
             claim.release()
         if status in (0, EXIT_FOREIGN_PUBLISHERS) and not args.no_analysis:
             from spinner_lab.analysis.analyze import analyze_session
+            from spinner_lab.report import write_report
 
             try:
                 analyze_session(session, out_dir=session / "analysis")
+                write_report(session / "analysis")
             except ValueError as exc:
                 print(f"spinner-lab run: analysis failed: {exc}", file=sys.stderr)
                 status = 1

@@ -31,6 +31,7 @@ from spinner_common.params import ConfigError, ParamSpec, checked_value
 
 from shaker_bridge import run_section as shaker_section
 from spinner_lab.isolation import RosSpec, parse_ros_section
+from spinner_lab.live.view_spec import ViewSpec
 from spinner_sim import run_section as sim_section
 from spinner_tracker import run_section as tracker_section
 
@@ -45,7 +46,7 @@ RUN_PARAMS = (
 """The run's own top-level keys (besides ``record``)."""
 
 NODE_SECTIONS = (*shaker_section.SECTIONS, *sim_section.SECTIONS, *tracker_section.SECTIONS)
-TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", "ros", *NODE_SECTIONS)
+TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", "ros", "view", *NODE_SECTIONS)
 
 
 def default_run_path() -> Path:
@@ -80,6 +81,7 @@ class RunConfig:
     sim_params: dict[str, Any] = field(default_factory=dict)
     tracker_params: dict[str, Any] = field(default_factory=dict)
     ros: RosSpec = field(default_factory=RosSpec)
+    view: ViewSpec = field(default_factory=ViewSpec)
 
     @property
     def measures_frames(self) -> bool:
@@ -94,7 +96,8 @@ class RunConfig:
                 "record": {"topics": rec.topics if isinstance(rec.topics, str) else list(rec.topics),
                            "exclude": list(rec.exclude)},
                 "ros": {"domain_id": self.ros.domain_id, "discovery_range": self.ros.discovery_range,
-                        "static_peers": list(self.ros.static_peers)}}
+                        "static_peers": list(self.ros.static_peers)},
+                "view": {"enabled": self.view.enabled, "host": self.view.host, "port": self.view.port}}
 
 
 def _record(raw: Any, problems: list[str]) -> RecordSpec:
@@ -137,6 +140,11 @@ def from_dict(raw: Any) -> RunConfig:
     except ValueError as exc:
         problems.append(str(exc))
         ros = RosSpec()
+    try:
+        view = ViewSpec.from_dict(raw.get("view"))
+    except ValueError as exc:
+        problems.append(str(exc))
+        view = ViewSpec()
     description = {k: v for k, v in raw.items() if k in NODE_SECTIONS}
     try:
         description["spinners"] = sim_section.spinners_of(raw)
@@ -155,7 +163,7 @@ def from_dict(raw: Any) -> RunConfig:
         raise ConfigError(problems)
     return RunConfig(name=own["name"], mode=own["mode"], duration_s=own["duration_s"], settle_s=own["settle_s"],
                      record=record, description=description, shaker_params=node_params["shaker"],
-                     sim_params=node_params["sim"], tracker_params=node_params["tracker"], ros=ros)
+                     sim_params=node_params["sim"], tracker_params=node_params["tracker"], ros=ros, view=view)
 
 
 def load(path: Path | None = None) -> RunConfig:

@@ -34,3 +34,7 @@ record:
 ros:
   domain_id: auto              # auto: a free private ROS domain (sim default) | 0..232
   discovery_range: localhost   # localhost | subnet | off | system_default
+view:                          # live Foxglove view of the run (`spinner-lab run --view` turns it on)
+  enabled: false
+  host: 127.0.0.1              # loopback: the WebSocket server has no authentication
+  port: 8765

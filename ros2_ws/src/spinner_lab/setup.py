@@ -6,7 +6,8 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={PACKAGE: ["data/*.yaml", "data/*.json", "data/syncspinners/LICENSE", "data/syncspinners/*.md",
+    package_data={PACKAGE: ["data/*.yaml", "data/*.json", "data/plans/*.yaml", "data/syncspinners/LICENSE",
+                            "data/syncspinners/*.md",
                             "data/syncspinners/*/*.csv"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -35,6 +36,7 @@ setup(
             "info = spinner_lab.session_cli:InfoVerb",
             "recover = spinner_lab.session_cli:RecoverVerb",
             "view = spinner_lab.live.view_cli:ViewVerb",
+            "plan = spinner_lab.plans.plan_cli:PlanVerb",
         ],
     },
 )

@@ -94,5 +94,7 @@ if [ ! -f "$WS/install/.bootstrap_stamp" ] || [ "$(cat "$WS/install/.bootstrap_s
   ) || fail "colcon build failed (full log: ros2_ws/log/bootstrap_colcon.log)"
   echo "$ws_hash" > "$WS/install/.bootstrap_stamp"
 fi
+step="camera packages (optional)"
+"$ROOT/tools/setup_camera.sh"   # warns and goes on when it cannot install (make camera-setup is the strict form)
 step=""
 echo "bootstrap: ready. In a shell: source ros2_ws/install/setup.bash"

@@ -13,8 +13,10 @@ from spinner_tracker.sources import (
     VideoFileSource,
     open_source,
 )
+from spinner_tracker.sources.aravis import unwrap_frame_id
 from spinner_tracker.sources.base import ThreadedSource
 from spinner_tracker.sources.genicam import GenICamSource, find_simulated_producer
+from spinner_tracker.sources.settings import CameraSettings
 
 
 def write_images(folder, count=3):
@@ -119,3 +121,21 @@ def test_a_missing_camera_sdk_disables_only_its_source(monkeypatch, tmp_path):
         GenICamSource(cti).open()
     write_images(tmp_path)
     assert len(list(open_source(str(tmp_path)))) == 3  # the file sources still work
+
+
+def test_sixteen_bit_gige_frame_ids_unwrap_into_a_growing_count():
+    last, offset, ids = None, 0, []
+    for raw in (65533, 65534, 65535, 1, 2, 4, 3):  # the wrap skips 0; 4 then 3 is a late frame, not a wrap
+        unwrapped, offset = unwrap_frame_id(raw, last, offset)
+        ids.append(unwrapped)
+        last = raw
+    assert ids == [65533, 65534, 65535, 65536, 65537, 65539, 65538]
+
+
+def test_camera_settings_refuse_bad_values_with_the_key_named():
+    assert CameraSettings.from_dict({"roi_px": [0, 0, 64, 32]}).roi_px == (0, 0, 64, 32)
+    for bad, message in (({"exposure_us": 0}, "exposure_us"), ({"gain": -1}, "gain"),
+                         ({"roi_px": [0, 0, 64]}, "roi_px"), ({"roi_px": [0, 0, 0, 8]}, "width, height"),
+                         ({"fps": 3}, "unknown key")):
+        with pytest.raises(ValueError, match=message):
+            CameraSettings.from_dict(bad)

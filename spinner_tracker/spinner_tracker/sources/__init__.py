@@ -13,13 +13,14 @@ from pathlib import Path
 
 from spinner_tracker.sources.base import Frame, FrameSource, LatestFrameQueue, SourceStats, SourceUnavailable
 from spinner_tracker.sources.files import VIDEO_SUFFIXES, ImageFolderSource, VideoFileSource
+from spinner_tracker.sources.settings import CameraSettings
 
-__all__ = ["Frame", "FrameSource", "ImageFolderSource", "LatestFrameQueue", "SourceStats",
+__all__ = ["CameraSettings", "Frame", "FrameSource", "ImageFolderSource", "LatestFrameQueue", "SourceStats",
            "SourceUnavailable", "VideoFileSource", "open_source"]
 
 
-def open_source(spec: str, fps: float | None = None) -> FrameSource:
-    """The source named by ``spec`` (not yet opened: use it as a context manager)."""
+def open_source(spec: str, fps: float | None = None, settings: CameraSettings | None = None) -> FrameSource:
+    """The source named by ``spec`` (not yet opened: use it as a context manager); ``settings`` for cameras."""
     if spec.startswith("genicam:"):
         from spinner_tracker.sources.genicam import GenICamSource, find_simulated_producer
 
@@ -35,7 +36,7 @@ def open_source(spec: str, fps: float | None = None) -> FrameSource:
     if spec == "aravis" or spec.startswith("aravis:"):
         from spinner_tracker.sources.aravis import AravisSource
 
-        return AravisSource(spec.partition(":")[2] or None)
+        return AravisSource(spec.partition(":")[2] or None, settings)
     path = Path(spec)
     if path.is_dir():
         return ImageFolderSource(path, fps)

@@ -20,6 +20,7 @@ import time
 from typing import Any
 
 import numpy as np
+from spinner_common.params import ParamSpec
 
 from spinner_tracker.sources.base import Frame, SourceUnavailable, ThreadedSource
 from spinner_tracker.sources.settings import CameraSettings
@@ -60,6 +61,27 @@ class AravisSource(ThreadedSource):
     """Streams mono8 frames from the Aravis camera ``device`` (None: the first one) with ``settings``."""
 
     name = "aravis"
+    PARAMS = (
+        ParamSpec("exposure_us", 0.0, "camera exposure time, us (auto exposure off); 0: the camera's own", 0.0, 1e7),
+        ParamSpec("gain", -1.0, "camera gain in its Gain unit (dB on SFNC cameras; auto gain off); < 0: the "
+                  "camera's own", -1.0, 1000.0),
+        ParamSpec("roi_px", [0, 0, 0, 0], "camera sensor ROI [x, y, width, height], px; width 0: the camera's own",
+                  0, 100000),
+        ParamSpec("buffers", 8, "stream buffers queued to the camera", 1, 1000),
+        ParamSpec("pop_timeout_s", 1.0, "longest wait for one buffer, s", 0.01, 60.0),
+    )
+
+    @classmethod
+    def from_spec(cls, target: str, fps: float | None = None, exposure_us: float = 0.0, gain: float = -1.0,
+                  roi_px: tuple[int, ...] | list[int] = (0, 0, 0, 0), **params: Any) -> AravisSource:
+        """``DEVICE`` (an Aravis camera id, serial number or IP address), or empty for the first camera;
+        ``fps`` becomes the camera's acquisition frame rate."""
+        roi = tuple(int(v) for v in roi_px)
+        if len(roi) != 4:
+            raise ValueError(f"roi_px must be [x, y, width, height], got {list(roi_px)}")
+        settings = CameraSettings(exposure_us=exposure_us or None, gain=gain if gain >= 0 else None,
+                                  frame_rate_hz=fps, roi_px=roi if roi[2] else None)
+        return cls(target or None, settings, **params)
 
     def __init__(self, device: str | None = None, settings: CameraSettings | None = None, buffers: int = 8,
                  pop_timeout_s: float = 1.0):

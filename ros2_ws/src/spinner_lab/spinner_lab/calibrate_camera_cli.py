@@ -25,7 +25,8 @@ from spinner_sim.outlines import DESIGNS, load_outline
 from spinner_tracker.camera_calibration import CalibrationLimits, SpinnerSpec, calibrate
 from spinner_tracker.camera_calibration_file import calibration_document, write_calibration_file
 from spinner_tracker.camera_calibration_picture import draw_calibration
-from spinner_tracker.sources import CameraSettings, SourceUnavailable, open_source
+from spinner_tracker.sources import SourceUnavailable, open_source, source_class
+from spinner_tracker.sources.settings import CameraSettings
 
 
 def parse_spinner(text: str) -> SpinnerSpec:
@@ -54,6 +55,17 @@ def parse_roi(text: str) -> tuple[int, int, int, int]:
         raise CliError(f"--roi {text!r}: expected X,Y,WIDTH,HEIGHT in pixels")
     x, y, width, height = values
     return x, y, width, height
+
+
+def camera_params(spec: str, settings: CameraSettings) -> dict[str, object]:
+    """The source parameters that carry ``settings`` (for a source that declares them; files take none)."""
+    cls, _ = source_class(spec)
+    declared = {p.name for p in cls.PARAMS}
+    given = {"exposure_us": settings.exposure_us, "gain": settings.gain, "roi_px": settings.roi_px}
+    unknown = [k for k, v in given.items() if v is not None and k not in declared]
+    if unknown:
+        raise ValueError(f"source {spec!r} does not take {', '.join(unknown)}")
+    return {k: v for k, v in given.items() if v is not None}
 
 
 class CalibrateCameraVerb(Verb):
@@ -88,7 +100,7 @@ class CalibrateCameraVerb(Verb):
         try:
             settings = CameraSettings(args.exposure_us, args.gain, args.frame_rate_hz, args.roi)
             limits = CalibrationLimits(max_edge_blur_px=args.max_edge_blur_px)
-            source = open_source(args.source, args.frame_rate_hz, settings)
+            source = open_source(args.source, args.frame_rate_hz, **camera_params(args.source, settings))
         except (ValueError, SourceUnavailable) as exc:
             raise CliError(str(exc)) from exc
         frames = []

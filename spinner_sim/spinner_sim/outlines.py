@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import io
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
@@ -17,10 +18,16 @@ DESIGNS: tuple[str, ...] = ("main", "phase_lock", "phase_drift")
 """Spinner designs (CAD moulds MainSpinnerDesign, KuramotoPhaseLock, KuramotoPhaseDrift): the one list."""
 
 
+def outline_file(design: str) -> Path:
+    """The CSV file (x_mm, y_mm, chirality +1) of ``design``'s outline, for readers outside this package."""
+    if design not in DESIGNS:
+        raise ValueError(f"design: unknown spinner design {design!r}; expected one of {DESIGNS}")
+    return Path(str(resources.files("spinner_sim").joinpath("data").joinpath("outlines").joinpath(f"{design}.csv")))
+
+
 @functools.cache
 def _read_outline(design: str) -> np.ndarray:
-    csv_file = resources.files("spinner_sim").joinpath("data").joinpath("outlines").joinpath(f"{design}.csv")
-    text = csv_file.read_text()
+    text = outline_file(design).read_text()
     poly = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, dtype=np.float64)
     poly.setflags(write=False)
     return poly

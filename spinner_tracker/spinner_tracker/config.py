@@ -44,9 +44,11 @@ class TrackerConfig:
     outline_path: optional CSV (x_mm, y_mm) of the spinners' outline in the body
     frame; outline_chirality: the chirality it is drawn with. Enables the
     start-up check against the outline and its mirror image (outline.py).
+    outline_paths: per id, the outline CSV of that spinner's design (spinners of
+    several designs); replaces outline_path.
     theta_reference: "first_frame" (theta = initial_theta_rad at the first frame)
     or "outline" (theta at the first frame = the body angle of the best outline
-    match, modulo 120 degrees; needs outline_path).
+    match, modulo 120 degrees; needs outline_path or outline_paths).
     max_gap_s, max_angular_accel_rad_s2, max_unwrap_uncertainty_deg: see unwrap.py.
     speed_window_frames, speed_window_s: see speed.py.
     coast_s: how long COASTING lasts before LOST.
@@ -69,6 +71,7 @@ class TrackerConfig:
     expected_chirality: tuple[int | None, ...] | None = None
     initial_theta_rad: tuple[float, ...] | None = None
     outline_path: str | None = None
+    outline_paths: tuple[str, ...] | None = None
     outline_chirality: int = 1
     theta_reference: str = "first_frame"
     max_gap_s: float = 60.0
@@ -85,8 +88,12 @@ class TrackerConfig:
             raise ValueError("give anchors_px or anchors_mm, not both")
         if self.theta_reference not in ("first_frame", "outline"):
             raise ValueError(f"theta_reference must be 'first_frame' or 'outline', got {self.theta_reference!r}")
-        if self.theta_reference == "outline" and (self.outline_path is None or self.initial_theta_rad):
-            raise ValueError("theta_reference 'outline' needs outline_path and excludes initial_theta_rad")
+        if self.outline_path is not None and self.outline_paths is not None:
+            raise ValueError("give outline_path or outline_paths, not both")
+        if self.theta_reference == "outline" and ((self.outline_path is None and not self.outline_paths)
+                                                  or self.initial_theta_rad):
+            raise ValueError("theta_reference 'outline' needs outline_path or outline_paths and excludes "
+                             "initial_theta_rad")
         if self.outline_chirality not in (1, -1):
             raise ValueError(f"outline_chirality must be +1 or -1, got {self.outline_chirality!r}")
         if self.method not in METHODS:
@@ -145,7 +152,7 @@ class TrackerConfig:
                     data[key] = tuple((float(p[0]), float(p[1])) for p in data[key])
                 except (TypeError, IndexError, ValueError) as exc:
                     raise ValueError(f"{key} must be a list of [a, b] pairs, got {data[key]!r}") from exc
-        for key in ("expected_chirality", "initial_theta_rad"):
+        for key in ("expected_chirality", "initial_theta_rad", "outline_paths"):
             if data.get(key) is not None:
                 data[key] = tuple(data[key])
         return cls(**data)

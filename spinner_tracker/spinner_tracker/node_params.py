@@ -3,7 +3,8 @@
 Declared by the node, checked by the run before it starts. A frame source adds its own
 parameters (``FrameSource.PARAMS``; :func:`node_param_specs`). Precedence, per setting:
 a parameter given at start-up, else the tracker YAML (``config_file``), else the
-parameter's default (:func:`tracker_config`).
+parameter's default (:func:`tracker_config`). A camera calibration file
+(``calibration_file``) stands in for the YAML's calibration section.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from spinner_common.params import ParamSpec
 from spinner_common.shared_params import PX_PER_MM
 
 from spinner_tracker.angle import METHODS
+from spinner_tracker.camera_calibration_file import read_calibration_file
 from spinner_tracker.config import TrackerConfig
 from spinner_tracker.sources import source_class
 
@@ -40,6 +42,15 @@ PARAMS = [
     ParamSpec("initial_theta_rad", [0.0], "theta reported at the first frame per id, rad (reference angles)"),
     ParamSpec("method", "profile", f"angle refinement: {', '.join(METHODS)}", choices=tuple(METHODS)),
     ParamSpec("frame_id", "camera", "frame_id of published frames (source input)"),
+    ParamSpec("calibration_file", "", "camera calibration file (spinner-lab calibrate-camera): px/mm, the lab "
+              "frame's centre, rotation and mirror; replaces the tracker YAML's calibration, parameters given "
+              "override it"),
+    ParamSpec("theta_reference", "first_frame", "first_frame: theta = initial_theta_rad at the first frame; outline: "
+              "the body angle against the design's CAD outline, modulo 120 deg (needs outline_paths; the rig)",
+              choices=("first_frame", "outline")),
+    ParamSpec("outline_paths", [""], "per spinner id, the outline CSV (x_mm, y_mm) of its design: the chirality "
+              "check and the outline reference"),
+    ParamSpec("expected_chirality", [0], "per spinner id, its design's chirality (+1, -1; 0: not checked)", -1, 1),
     ParamSpec("queue_depth", 5, "image subscription depth: small on a live rig (newest frames), large for "
               "simulation and replay (every frame measured)", 1, 10000),
 ]
@@ -74,6 +85,9 @@ def tracker_config(v: dict[str, Any], given: Set[str], width_px: int, height_px:
     YAML holds keeps the YAML's value; any other takes the parameter's value (default).
     """
     raw = read_tracker_yaml(v["config_file"]) if v["config_file"] else {}
+    if v["calibration_file"]:
+        cal_file = read_calibration_file(v["calibration_file"]).calibration
+        raw = {**raw, "calibration": {f.name: getattr(cal_file, f.name) for f in dataclasses.fields(cal_file)}}
     base = TrackerConfig.from_dict(raw)
     yaml_cal = raw.get("calibration") or {}
 
@@ -106,4 +120,11 @@ def tracker_config(v: dict[str, Any], given: Set[str], width_px: int, height_px:
         changes["anchors_px"] = None
     if "initial_theta_rad" in given or ("initial_theta_rad" not in raw and any(v["initial_theta_rad"])):
         changes["initial_theta_rad"] = tuple(v["initial_theta_rad"])
+    if "theta_reference" in given or "theta_reference" not in raw:
+        changes["theta_reference"] = v["theta_reference"]
+    paths = tuple(p for p in v["outline_paths"] if p)
+    if paths and ("outline_paths" in given or "outline_paths" not in raw):
+        changes["outline_paths"] = paths
+    if any(v["expected_chirality"]) and ("expected_chirality" in given or "expected_chirality" not in raw):
+        changes["expected_chirality"] = tuple(c or None for c in v["expected_chirality"])
     return dataclasses.replace(base, **changes)

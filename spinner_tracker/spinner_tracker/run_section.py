@@ -1,12 +1,16 @@
 """The tracker's part of a run description -> the tracker node's parameters (ROS-free).
 
 Section owned here: ``tracker`` (optional): ``source`` (a frame source spec, hardware runs
-only; the source's own parameters may follow), ``config_file``, ``method``, the image
-calibration (``centre_u_px``, ``centre_v_px``, ``rotation_rad``, ``mirror``),
-``auto_anchors``, ``queue_depth`` and ``image_transport``. Read from sections of others:
+only; the source's own parameters may follow, e.g. a camera's ``exposure_us``, ``gain``,
+``roi_px``), ``config_file``, ``calibration_file`` (``spinner-lab calibrate-camera``; its
+px/mm replaces ``camera.px_per_mm``), ``method``, the image calibration (``centre_u_px``,
+``centre_v_px``, ``rotation_rad``, ``mirror``), ``theta_reference``, ``auto_anchors``,
+``queue_depth`` and ``image_transport``. Read from sections of others:
 ``camera.px_per_mm`` and ``camera.frame_rate_hz`` (the camera), and each spinner's
 ``position_mm`` (the anchors) and, in simulation, ``theta0_rad`` (the angles at the first
-frame). Every value is checked against the ParamSpecs the node declares
+frame). On hardware nothing gives theta(0): angles are measured against the designs'
+outlines (``theta_reference: outline``) and each spinner's chirality is checked against
+its design (``expected_chirality``). Every value is checked against the ParamSpecs the node declares
 (:mod:`spinner_tracker.node_params`).
 """
 
@@ -17,14 +21,30 @@ from typing import Any
 
 from spinner_common.params import ConfigError, section_values
 
+from spinner_tracker.camera_calibration_file import read_calibration_file
 from spinner_tracker.node_params import PARAMS, node_param_specs, read_tracker_yaml
 from spinner_tracker.sources import SourceUnavailable
 
 SECTIONS = ("tracker",)
+PX_PER_MM_AGREEMENT = 0.005
+"""Relative difference above which a run's camera.px_per_mm contradicts its calibration file."""
 """Top-level keys of a run description this package owns."""
 
-RUN_SET = ("px_per_mm", "frame_rate_hz", "anchors_x_mm", "anchors_y_mm", "initial_theta_rad", "frame_id")
+RUN_SET = ("px_per_mm", "frame_rate_hz", "anchors_x_mm", "anchors_y_mm", "initial_theta_rad", "frame_id",
+           "outline_paths", "expected_chirality")
 """Node parameters a run sets from other sections (or never changes)."""
+
+
+def _calibration_file_problems(path: str, px_per_mm: Any) -> list[str]:
+    """Why the camera calibration file cannot be used ([] if it can); a camera.px_per_mm must agree with it."""
+    try:
+        scale = read_calibration_file(path).calibration.px_per_mm
+    except ValueError as exc:
+        return [f"tracker.calibration_file: {exc}"]
+    if isinstance(px_per_mm, int | float) and abs(px_per_mm / scale - 1.0) > PX_PER_MM_AGREEMENT:
+        return [f"camera.px_per_mm = {px_per_mm} disagrees with {scale:.4f} of tracker.calibration_file {path}: "
+                "remove camera.px_per_mm (the file's holds) or recalibrate"]
+    return []
 
 
 def tracker_parameters(run: Mapping[str, Any]) -> dict[str, Any]:
@@ -61,6 +81,9 @@ def tracker_parameters(run: Mapping[str, Any]) -> dict[str, Any]:
             problems.append(f"tracker.{exc}")
     camera = run.get("camera") if isinstance(run.get("camera"), Mapping) else {}
     wanted = ("px_per_mm", "frame_rate_hz") if params.get("source") else ("px_per_mm",)
+    if params.get("calibration_file"):
+        problems += _calibration_file_problems(params["calibration_file"], camera.get("px_per_mm"))
+        wanted = tuple(k for k in wanted if k != "px_per_mm")  # the calibration file's scale
     shared, found = section_values("camera", {k: camera[k] for k in wanted if k in camera}, specs)
     params.update(shared)
     problems += found
@@ -68,8 +91,13 @@ def tracker_parameters(run: Mapping[str, Any]) -> dict[str, Any]:
     if not params.get("auto_anchors"):
         params["anchors_x_mm"] = [float(s["position_mm"][0]) for s in spinners]
         params["anchors_y_mm"] = [float(s["position_mm"][1]) for s in spinners]
-    # in simulation the first frame shows theta(0): report absolute angles from it
-    params["initial_theta_rad"] = [float(s["theta0_rad"]) for s in spinners] if sim else [0.0]
+    # in simulation the first frame shows theta(0): report absolute angles from it; on the rig nobody knows
+    # theta(0): angles are measured against the designs' outlines (run_config adds their outline_paths)
+    if sim:
+        params["initial_theta_rad"] = [float(s["theta0_rad"]) for s in spinners]
+    else:
+        params.setdefault("theta_reference", "outline")
+        params["expected_chirality"] = [int(s["chirality"]) for s in spinners]
     if problems:
         raise ConfigError(problems)
     return params

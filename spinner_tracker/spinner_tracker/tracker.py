@@ -104,6 +104,8 @@ class Tracker:
         if self.anchors.initialised:
             self._create_spinners()
         self.outline_mm = load_outline_csv(self.config.outline_path) if self.config.outline_path else None
+        self.outlines_mm = [load_outline_csv(p) for p in self.config.outline_paths or ()]
+        """Per id (outline_paths), else empty: every spinner has outline_mm."""
         self.last_check: FrameCheck | None = None
         self.last_t_s: float | None = None
         self.warnings: list[str] = []
@@ -210,8 +212,9 @@ class Tracker:
         if obs is None or obs.symmetry < self.config.quality.symmetry_one:
             return False  # off-image, or not a clean three-fold view (glare, occlusion): wait for a better one
         spinner.template = SpinnerTemplate(obs, geometry, contrast, self.config.template_frames)
-        if self.outline_mm is not None:
-            spinner.outline_check = check_against_outline(obs, geometry, self.outline_mm, self.config.calibration,
+        outline = self.outlines_mm[spinner.id - 1] if spinner.id <= len(self.outlines_mm) else self.outline_mm
+        if outline is not None:
+            spinner.outline_check = check_against_outline(obs, geometry, outline, self.config.calibration,
                                                           self.config.outline_chirality)
             if self.config.theta_reference == "outline":
                 spinner.theta0_rad = spinner.outline_check.theta_lab_rad

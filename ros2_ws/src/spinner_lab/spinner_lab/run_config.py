@@ -27,6 +27,7 @@ from typing import Any
 
 import yaml
 from spinner_common.params import ConfigError, ParamSpec, checked_value
+from spinner_sim.outlines import outline_file
 
 from shaker_bridge import run_section as shaker_section
 from spinner_sim import run_section as sim_section
@@ -141,6 +142,8 @@ def from_dict(raw: Any) -> RunConfig:
             node_params[name] = reader(checked)
         except ConfigError as exc:
             problems += exc.problems
+    if own["mode"] == "hardware" and "tracker" in node_params:  # the designs' outlines: the tracker's reference
+        node_params["tracker"]["outline_paths"] = [str(outline_file(s["design"])) for s in description["spinners"]]
     if problems:
         raise ConfigError(problems)
     return RunConfig(name=own["name"], mode=own["mode"], duration_s=own["duration_s"], settle_s=own["settle_s"],

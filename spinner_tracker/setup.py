@@ -27,6 +27,9 @@ setup(
         "spinner_lab.verbs": [
             "track = spinner_tracker.cli:TrackVerb",
         ],
+        "spinner_lab.checks": [
+            "camera = spinner_tracker.preflight:checks",
+        ],
         "spinner_lab.frame_sources": [
             "folder = spinner_tracker.sources.files:ImageFolderSource",
             "video = spinner_tracker.sources.files:VideoFileSource",

@@ -35,6 +35,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import cv2
 import numpy as np
@@ -225,12 +226,14 @@ class SpinnerResult:
 
 @dataclass(frozen=True)
 class CheckRow:
-    """One line of the calibration's verdict table."""
+    """One line of a verdict table (the calibration's, the camera's preflight)."""
 
     item: str
     value: str
     ok: bool
     why: str = ""
+    device: dict[str, Any] | None = None
+    """On the row that opened a device: what identifies it (``role``, ``simulated``, ...), for the session."""
 
 
 @dataclass
@@ -250,7 +253,8 @@ class CalibrationResult:
         return all(c.ok for c in self.checks)
 
 
-def _largest_blobs(image: np.ndarray, n: int) -> list[Blob]:
+def find_spinner_blobs(image: np.ndarray, n: int) -> list[Blob]:
+    """The ``n`` largest bright blobs of ``image`` (fewer if it shows fewer): the spinners, before any scale."""
     blobs, _ = find_blobs(image, 2, None, 30.0, 100.0)
     return sorted(blobs, key=lambda b: -b.area_px)[:n]
 
@@ -295,7 +299,7 @@ def calibrate(frames: list[np.ndarray], spinners: list[SpinnerSpec],
     reference: list[tuple[float, float]] | None = None
     last_blobs: list[Blob] = []
     for image in frames:
-        blobs = _largest_blobs(image, n)
+        blobs = find_spinner_blobs(image, n)
         if len(blobs) < n:
             continue
         if reference is None:
@@ -388,22 +392,35 @@ def checks_of(result: CalibrationResult, limits: CalibrationLimits) -> list[Chec
         rows.append(CheckRow(f"{tag} chirality", f"{s.chirality_observed:+d}", ok,
                              "" if ok else f"the rig description says {s.chirality_expected:+d}: "
                              "a spinner placed upside down, or the wrong one?"))
-        rows.append(CheckRow(f"{tag} focus", f"edge blur {s.edge_blur_px:.2f} px",
-                             s.edge_blur_px <= limits.max_edge_blur_px,
-                             "" if s.edge_blur_px <= limits.max_edge_blur_px else
-                             f"above {limits.max_edge_blur_px} px: refocus the lens"))
-        contrast = s.body_dn - s.background_dn
-        exposure_why = []
-        if s.saturated_fraction > limits.max_saturated_fraction:
-            exposure_why.append(f"{100 * s.saturated_fraction:.1f} % of the body saturated: lower exposure or gain")
-        if contrast < limits.min_contrast_dn:
-            exposure_why.append(f"contrast below {limits.min_contrast_dn:.0f} DN: raise exposure or light")
-        if s.noise_dn > 0 and contrast / s.noise_dn < limits.min_contrast_to_noise:
-            exposure_why.append(f"contrast/noise below {limits.min_contrast_to_noise:.0f}")
-        if s.background_dn < limits.min_background_dn:
-            exposure_why.append("background clipped at black: raise exposure or black level")
-        rows.append(CheckRow(f"{tag} exposure",
-                             f"bath {s.background_dn:.0f} DN, body {s.body_dn:.0f} DN, noise {s.noise_dn:.1f} DN, "
-                             f"saturated {100 * s.saturated_fraction:.2f} %", not exposure_why,
-                             "; ".join(exposure_why)))
+        focus = focus_problem(s.edge_blur_px, limits)
+        rows.append(CheckRow(f"{tag} focus", f"edge blur {s.edge_blur_px:.2f} px", focus is None, focus or ""))
+        exposure = exposure_problems(s, limits)
+        rows.append(CheckRow(f"{tag} exposure", describe_exposure(s), not exposure, "; ".join(exposure)))
     return rows
+
+
+def focus_problem(edge_blur_px: float, limits: CalibrationLimits) -> str | None:
+    """Why the edge blur is too large (None if it is fine)."""
+    if edge_blur_px <= limits.max_edge_blur_px:
+        return None
+    return f"edge blur above {limits.max_edge_blur_px} px: refocus the lens"
+
+
+def exposure_problems(view: SpinnerView | SpinnerResult, limits: CalibrationLimits) -> list[str]:
+    """What is wrong with the exposure of one spinner's view ([] if nothing)."""
+    contrast = view.body_dn - view.background_dn
+    problems = []
+    if view.saturated_fraction > limits.max_saturated_fraction:
+        problems.append(f"{100 * view.saturated_fraction:.1f} % of the body clipped: lower exposure or gain")
+    if contrast < limits.min_contrast_dn:
+        problems.append(f"contrast below {limits.min_contrast_dn:.0f} DN: raise exposure or light")
+    if view.noise_dn > 0 and contrast / view.noise_dn < limits.min_contrast_to_noise:
+        problems.append(f"contrast/noise below {limits.min_contrast_to_noise:.0f}")
+    if view.background_dn < limits.min_background_dn:
+        problems.append("background clipped at black: raise exposure or black level")
+    return problems
+
+
+def describe_exposure(view: SpinnerView | SpinnerResult) -> str:
+    return (f"bath {view.background_dn:.0f} DN, body {view.body_dn:.0f} DN, noise {view.noise_dn:.1f} DN, "
+            f"clipped {100 * view.saturated_fraction:.2f} %")

@@ -47,7 +47,7 @@ def _plain(value: Any) -> Any:
     return float(value)
 
 
-def calibration_document(result: CalibrationResult, source: str, device_info: dict[str, str],
+def calibration_document(result: CalibrationResult, source: str, device_info: dict[str, Any],
                          settings: CameraSettings, frames: int, picture: str | None,
                          created: dt.datetime | None = None) -> dict[str, Any]:
     """The file's content as a mapping."""
@@ -58,7 +58,7 @@ def calibration_document(result: CalibrationResult, source: str, device_info: di
         "format_version": FORMAT_VERSION,
         "created_utc": created.strftime("%Y-%m-%dT%H:%M:%SZ"),
         "ok": result.ok,
-        "camera": {"source": source, **{k: str(v) for k, v in device_info.items()},
+        "camera": {"source": source, **{k: v if isinstance(v, bool) else str(v) for k, v in device_info.items()},
                    "settings": {k: v for k, v in dataclasses.asdict(settings).items() if v is not None}},
         "calibration": {"px_per_mm": cal.px_per_mm, "centre_px": cal.centre_px, "centre_mm": cal.centre_mm,
                         "rotation_rad": cal.rotation_rad, "mirror": cal.mirror},

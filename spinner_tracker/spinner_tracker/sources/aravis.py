@@ -27,6 +27,8 @@ from spinner_tracker.sources.settings import CameraSettings
 
 APT_PACKAGES = "libaravis-0.8-0 gir1.2-aravis-0.8 python3-gi"
 INSTALL_HINT = f"install with `make camera-setup` (as root: apt-get install -y {APT_PACKAGES})"
+FAKE_CAMERA = ("Aravis", "Fake")
+"""Vendor and model Aravis's own fake camera reports (arv-fake-gv-camera-0.8, ArvGvFakeCamera)."""
 GV_FRAME_ID_WRAP = 65535
 """GigE Vision 1.x block ids run 1..65535 (0 is invalid), then start again at 1."""
 
@@ -90,8 +92,8 @@ class AravisSource(ThreadedSource):
         self.settings = settings or CameraSettings()
         self.buffers = buffers
         self.pop_timeout_s = pop_timeout_s
-        self.device_info: dict[str, str] = {}
-        """vendor, model, serial_number and id of the opened camera."""
+        self.device_info: dict[str, Any] = {}
+        """vendor, model, serial_number and id of the opened camera; simulated: it is Aravis's fake camera."""
         self.applied = CameraSettings()
         """The settings the camera reports after they were applied (all four fields)."""
         self._camera = None
@@ -111,8 +113,9 @@ class AravisSource(ThreadedSource):
         try:
             camera.set_pixel_format(aravis.PIXEL_FORMAT_MONO_8)
             self._apply(aravis, camera)
-            self.device_info = {"vendor": camera.get_vendor_name(), "model": camera.get_model_name(),
-                                "serial_number": camera.get_device_serial_number(), "id": camera.get_device_id()}
+            vendor, model = camera.get_vendor_name(), camera.get_model_name()
+            self.device_info = {"vendor": vendor, "model": model, "serial_number": camera.get_device_serial_number(),
+                                "id": camera.get_device_id(), "simulated": (vendor, model) == FAKE_CAMERA}
             stream = camera.create_stream(None, None)
             payload = camera.get_payload()
             for _ in range(self.buffers):

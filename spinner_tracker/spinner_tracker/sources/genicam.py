@@ -16,6 +16,7 @@ import importlib.util
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from spinner_common.params import ParamSpec
@@ -81,7 +82,8 @@ class GenICamSource(ThreadedSource):
         self.fetch_timeout_s = fetch_timeout_s
         self._harvester = None
         self._acquirer = None
-        self.device_info: dict[str, str] = {}
+        self.device_info: dict[str, Any] = {}
+        """id, model, vendor, serial_number; simulated: the producer is the genicam package's simulator."""
 
     def open(self) -> None:
         try:
@@ -108,8 +110,10 @@ class GenICamSource(ThreadedSource):
             raise SourceUnavailable(
                 f"genicam: device does not accept PixelFormat {self.pixel_format!r}: {exc}") from exc
         info = infos[index]
+        simulator = find_simulated_producer()
         self.device_info = {"id": str(info.id_), "model": str(info.model), "vendor": str(info.vendor),
-                            "serial_number": str(info.serial_number)}
+                            "serial_number": str(info.serial_number),
+                            "simulated": simulator is not None and simulator in self.producers}
         acquirer.start()
         self._harvester, self._acquirer = harvester, acquirer
         self._start_thread()

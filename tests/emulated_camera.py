@@ -51,6 +51,8 @@ REG_FRAME_PERIOD_US = 0x138
 REFERENCE_EXPOSURE_US = 10000.0
 """The fake camera's default exposure: the renderer's scene brightness holds at this exposure and gain 0."""
 LOCK_TIMEOUT_S = 300.0
+MAX_LATE_SLOTS = 3
+"""A frame rendered ahead for a slot older than this is stale (a stream stopped since): rendered anew."""
 
 _FILL = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint32, ctypes.c_uint32)
 
@@ -113,26 +115,65 @@ class SpinnerMotion:
 
 @dataclass
 class Scene:
-    """What the emulated camera looks at: the sensor (CameraModel = full sensor), the look, the spinners."""
+    """What the emulated camera looks at: the sensor (CameraModel = full sensor), the look, the spinners.
+
+    The spinners turn at constant speed, or, with ``model`` (a spinner_sim model mapping, e.g.
+    ``{drive: {frequency_hz: 90, gamma_g: 1.6}}``), as the paper's model moves them at that
+    drive from their ``theta0_rad`` with free speed ``omega_rad_s`` (the drive is assumed held:
+    the emulated sensor does not listen to the shaker).
+    """
 
     camera: CameraModel = field(default_factory=lambda: CameraModel(640, 480, 12.0))
     style: SceneStyle = field(default_factory=SceneStyle)
     spinners: list[SpinnerMotion] = field(default_factory=list)
+    model: dict | None = None
+
+    def __post_init__(self) -> None:
+        self._motion = _ModelMotion(self) if self.model is not None else None
 
     def poses_at(self, t_s: float) -> list[SpinnerPose]:
-        return [SpinnerPose(s.design, s.chirality, tuple(s.position_mm), s.theta0_rad + s.omega_rad_s * t_s)
-                for s in self.spinners]
+        if self._motion is not None:
+            theta = self._motion.theta_at(t_s)
+        else:
+            theta = [s.theta0_rad + s.omega_rad_s * t_s for s in self.spinners]
+        return [SpinnerPose(s.design, s.chirality, tuple(s.position_mm), float(a))
+                for s, a in zip(self.spinners, theta, strict=True)]
 
     @classmethod
     def from_dict(cls, data: dict) -> Scene:
-        """From ``{camera: CameraModel fields, style: SceneStyle fields, spinners: [SpinnerMotion fields]}``."""
+        """From ``{camera: CameraModel fields, style: SceneStyle fields, spinners: [SpinnerMotion fields],
+        model: optional spinner_sim model mapping}``."""
         camera = dict(data.get("camera") or {})
         for key in ("centre_mm",):
             if key in camera:
                 camera[key] = tuple(camera[key])
         return cls(CameraModel(**camera), SceneStyle(**(data.get("style") or {})),
                    [SpinnerMotion(**{**s, "position_mm": tuple(s.get("position_mm", (0.0, 0.0)))})
-                    for s in data.get("spinners") or []])
+                    for s in data.get("spinners") or []], data.get("model"))
+
+
+class _ModelMotion:
+    """The spinners' angles from spinner_sim's SimRig, integrated forward once and kept for earlier times."""
+
+    def __init__(self, scene: Scene):
+        from spinner_sim.params import from_dict
+        from spinner_sim.rig import SimRig
+
+        spinners = [{"design": s.design, "chirality": s.chirality, "position_mm": list(s.position_mm),
+                     "free_speed_rad_s": s.omega_rad_s, "theta0_rad": s.theta0_rad} for s in scene.spinners]
+        self.rig = SimRig(from_dict({**(scene.model or {}), "spinners": spinners}))
+        self.times = [0.0]
+        self.thetas = [self.rig.theta_rad]
+        self.lock = threading.Lock()  # the camera's render-ahead thread and a test may ask at once
+
+    def theta_at(self, t_s: float) -> np.ndarray:
+        with self.lock:
+            if t_s > self.times[-1]:
+                self.rig.advance_to(t_s)
+                self.times.append(t_s)
+                self.thetas.append(self.rig.theta_rad)
+            history = np.array(self.thetas)
+            return np.array([np.interp(t_s, self.times, history[:, k]) for k in range(history.shape[1])])
 
 
 @dataclass(frozen=True)
@@ -158,7 +199,7 @@ class FakeSpinnerCamera:
     a real one, costs the frame clock nothing, the next slot's frame is rendered ahead on
     a thread of its own and the fill hook only copies it; if rendering falls behind, the
     newest rendered scene goes out (counted in ``late_frames``, its own slot recorded).
-    Only the first frame and a change of settings render in the hook.
+    Only the first frame of a stream and a change of settings render in the hook.
     """
 
     def __init__(self, scene: Scene, serial: str = "SPIN0001", interface: str = "127.0.0.1",
@@ -242,10 +283,10 @@ class FakeSpinnerCamera:
             x, y = lib.arv_buffer_get_image_x(buffer), lib.arv_buffer_get_image_y(buffer)
             if pixel_format != PIXEL_FORMAT_MONO_8:
                 raise ValueError(f"pixel format {pixel_format:#x} is not Mono8")
-            if prepared is not None and prepared[0][1:] == key[1:]:
+            if prepared is not None and prepared[0][1:] == key[1:] and key[0] - prepared[0][0] <= MAX_LATE_SLOTS:
                 (index, *_), full = prepared  # on a loaded host it may be an earlier slot: recorded as such
                 self.late_frames += prepared[0][0] != key[0]
-            else:  # the first frame, or the settings changed: nothing rendered ahead fits
+            else:  # the first frame of a stream, or the settings changed: nothing rendered ahead fits
                 full = self._render_slot(key)
             image = np.ascontiguousarray(full[y : y + h, x : x + w])
             if image.shape != (h, w):

@@ -1,7 +1,7 @@
 """Hardware tracking without ground truth, through the real camera path.
 
-The fake GigE Vision camera streams two spinners of different designs and chirality
-turning from angles nobody tells the tracker (tests/emulated_camera.py). The camera is
+The fake GigE Vision camera streams two spinners of different designs and chirality,
+moved by the paper's model from angles nobody tells the tracker (tests/emulated_camera.py). The camera is
 calibrated with ``calibrate-camera``; the tracker is then configured exactly as a
 hardware run configures its node (run description -> tracker parameters -> TrackerConfig,
 with the calibration file) and measures the frames the product's Aravis source reads.
@@ -50,7 +50,7 @@ def hardware_tracker_params(calibration_file: str) -> dict:
 def test_the_rig_path_tracks_against_the_outline_with_no_theta0_and_no_slip(tmp_path):
     require_aravis()
     camera = CameraModel(576, 240, 11.7, centre_mm=(-0.7, 0.5), rotation_rad=-0.03)
-    scene = Scene(camera, SceneStyle(seed=8), SPINNERS)
+    scene = Scene(camera, SceneStyle(seed=8), SPINNERS, model={"drive": {"frequency_hz": 90.0, "gamma_g": 1.6}})
     calibration_file = tmp_path / "camera_calibration.yaml"
     with FakeSpinnerCamera(scene, serial="RIG0001") as fake:
         assert run_verb(CalibrateCameraVerb, [
@@ -78,8 +78,8 @@ def test_the_rig_path_tracks_against_the_outline_with_no_theta0_and_no_slip(tmp_
     for frame_id, measurements in rows:
         t_s = records[(frame_id - 1) % 65535 + 1].t_s
         assert [m.status for m in measurements] == [Status.OK, Status.OK]
-        errors.append([m.theta_rad - (s.theta0_rad + s.omega_rad_s * t_s) for m, s in
-                       zip(measurements, SPINNERS, strict=True)])
+        errors.append([m.theta_rad - pose.theta_rad for m, pose in
+                       zip(measurements, scene.poses_at(t_s), strict=True)])
     errors_deg = np.degrees(np.array(errors))
     wrapped = (errors_deg + 60.0) % 120.0 - 60.0  # the outline fixes the angle modulo its symmetry
     assert np.abs(wrapped).max() < 0.2, wrapped

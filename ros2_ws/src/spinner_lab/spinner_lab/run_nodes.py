@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from spinner_lab.live.run_nodes import live_nodes
 from spinner_lab.run_config import RunConfig
 from spinner_lab.supervisor import ProcessSpec
 
@@ -55,6 +56,8 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
         "topics": [] if cfg.record.topics == "all" else list(cfg.record.topics),
         "exclude": list(cfg.record.exclude) or [""],
     })
+    # the live nodes start before (so stop after) every source of the frames they follow
+    nodes.update(live_nodes(cfg))
     nodes["shaker"] = ("shaker_bridge", "shaker_node", cfg.shaker_params)
     if cfg.measures_frames:
         nodes["tracker"] = ("spinner_tracker", "tracker_node", cfg.tracker_params)
@@ -64,7 +67,7 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "publish_clock": True,
             "start_delay_s": START_DELAY_S,
             # the recorder and the tracker must be listening before the first frame
-            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel",
+            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel", "sync/state",
                                      *(["camera/image_raw", "camera/camera_info"] if cfg.measures_frames else [])],
         })
     return nodes

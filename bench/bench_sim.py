@@ -30,7 +30,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "spinner_sim"), str(ROOT / "ros2_ws" / "src" / "spinner_lab")]
 
-from spinner_sim.analysis import mean_phase_sweep  # noqa: E402
+from spinner_sim.atlas import mean_phase_sweep  # noqa: E402
 from spinner_sim.geometry import lattice_centres_mm, point_mass_g  # noqa: E402
 from spinner_sim.params import Drive, SimParams, Spinner  # noqa: E402
 
@@ -91,12 +91,15 @@ def bench_reference_run() -> None:
 def bench_sweep() -> None:
     base = SimParams()
     dl = np.linspace(5.0, 10.0, 40)
-    mean_phase_sweep(base, dl[:1], n_initial=1, revolutions=0.1, workers=1, progress=False)  # warm
+    mean_phase_sweep(base, dl[:1], n_initial=1, revolutions=0.1, workers=1, progress=False,
+                     method_torques="direct")  # warm
     t = time.perf_counter()
-    one = mean_phase_sweep(base, dl[::8], n_initial=2, revolutions=6.0, workers=1, progress=False)
+    one = mean_phase_sweep(base, dl[::8], n_initial=2, revolutions=6.0, workers=1, progress=False,
+                           method_torques="direct")
     t_serial_est = (time.perf_counter() - t) / len(one) * 320
     t = time.perf_counter()
-    rows = mean_phase_sweep(base, dl, n_initial=8, revolutions=6.0, workers=2, progress=True)
+    rows = mean_phase_sweep(base, dl, n_initial=8, revolutions=6.0, workers=2, progress=True,
+                            method_torques="direct")
     t_sweep = time.perf_counter() - t
     deaths = sum(r["amplitude_death"] for r in rows)
     print(f"Fig. 5b sweep, 40 d/lambda x 8 phases x 6 revolutions = {len(rows)} runs on 2 processes: "

@@ -1,10 +1,9 @@
-"""The paper's analyses of the model (Fig. 5a-c, 6g-h, 7f-g), each a function plus CSV/PNG writers.
+"""The paper's analyses of single model runs (Fig. 5a, 5c, 6g, 7f-g), each a function plus CSV/PNG writers.
 
 Units: mm, s, rad; torques normalised by tau_p = I Omega_n / tau_nu. Phase
 conventions (trailing mean over one revolution, folding into [0, pi/3], the
 classification) live in ``spinner_common.phase``, shared with the session
-analyser. Sweeps run through :func:`spinner_sim.sweep.run_tasks` (local processes or
-Dask), one task per simulation, with identical results either way.
+analyser. The sweeps over many runs (Fig. 5b, 6h and their atlases) are in :mod:`.atlas`.
 """
 
 from __future__ import annotations
@@ -15,15 +14,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-from spinner_common.phase import PhaseClass, classify, fold_phase, smooth_one_revolution
+from spinner_common.phase import PhaseClass, classify, smooth_one_revolution
 
 from .dynamics import SimResult, SpinnerModel, point_source_force
-from .geometry import max_radius_mm, pair_centres_mm, point_mass_g
+from .geometry import pair_centres_mm, point_mass_g
 from .params import SimParams, Spinner
-from .sweep import run_tasks
 from .wave_force import NEWTON_PER_G_MM_S2
 
 FPS = 3.0  # the experiment's frame rate; analyses sample the model at it
@@ -163,7 +160,7 @@ def write_torque_map_csv(tm: TorqueMap, path: str | Path) -> None:
 
 def plot_torque_map(tm: TorqueMap, path: str | Path) -> None:
     """Two panels: (tau_2 - tau_1)/tau_p and (tau_1 + tau_2)/tau_p versus phi, one curve per d/lambda."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     for k, dl in enumerate(tm.d_over_lambda):
         axes[0].plot(tm.phi_rad, tm.difference[k], label=f"d/λ = {dl:g}")
@@ -178,172 +175,9 @@ def plot_torque_map(tm: TorqueMap, path: str | Path) -> None:
     plt.close(fig)
 
 
-# ----------------------------------------------------------------------------- Fig. 5b sweep
-def sweep_r_range_mm(spacings_mm: Sequence[float]) -> tuple[float, float]:
-    """One table range covering every pair distance of a sweep over spacing (shared table)."""
-    r2 = 2.0 * max_radius_mm()
-    return (max(0.5, min(spacings_mm) - r2), max(spacings_mm) + r2)
-
-
-def _mean_phase_task(task: dict[str, Any]) -> dict[str, Any]:
-    params = pair_params(task["base"], task["d_mm"], (0.0, task["phi0_rad"]), revolutions=task["revolutions"])
-    result = SpinnerModel(params, r_range_mm=task["r_range_mm"]).simulate()
-    cls = classify_result(result)
-    return {
-        "d_over_lambda": task["d_over_lambda"],
-        "d_mm": task["d_mm"],
-        "phi0_rad": task["phi0_rad"],
-        "mean_phase_rad": float(fold_phase(phase_series(result).phi_smooth_rad[-1])),
-        "mode": cls.mode,
-        "mean_speed_rad_s": cls.mean_speed_rad_s,
-        "amplitude_death": cls.mode == "amplitude-death",
-    }
-
-
-def _sweep_spacings(base: SimParams, d_over_lambda: Sequence[float]) -> tuple[list[float], tuple[float, float]]:
-    """Spacings (mm) of the d/lambda values at the base drive, and the r range one shared table must cover."""
-    lam = wavelength_mm(base)
-    d_mm = [float(dl) * lam for dl in d_over_lambda]
-    return d_mm, sweep_r_range_mm(d_mm)
-
-
-def mean_phase_sweep(
-    base: SimParams,
-    d_over_lambda: Sequence[float],
-    n_initial: int = 8,
-    revolutions: float = 6.0,
-    workers: int | None = None,
-    scheduler_address: Any = None,
-    progress: bool = True,
-) -> list[dict[str, Any]]:
-    """Mean phase (folded into [0, pi/3]) after ``revolutions`` for each d/lambda x phi(0) (Fig. 5b).
-
-    phi(0) takes ``n_initial`` values uniformly in [0, pi/3]; both spinners start at
-    the free speed. Rows carry the mode of ``phase_analysis.classify``
-    (``amplitude_death`` marks stopped pairs).
-    """
-    d_mm, r_range = _sweep_spacings(base, d_over_lambda)
-    tasks = [
-        {
-            "base": base,
-            "d_over_lambda": float(dl),
-            "d_mm": dm,
-            "phi0_rad": float(p0),
-            "revolutions": revolutions,
-            "r_range_mm": r_range,
-        }
-        for dl, dm in zip(d_over_lambda, d_mm, strict=True)
-        for p0 in np.linspace(0.0, math.pi / 3.0, n_initial)
-    ]
-    return run_tasks(
-        _mean_phase_task, tasks, workers=workers, scheduler_address=scheduler_address, progress=progress,
-        desc="mean-phase",
-    )
-
-
-# ----------------------------------------------------------------------------- Fig. 6h sweep
-def _locking_task(task: dict[str, Any]) -> dict[str, Any]:
-    base: SimParams = task["base"]
-    omega1 = base.spinners[0].free_speed_rad_s
-    params = pair_params(base, task["d_mm"], (0.0, 0.0), (omega1, omega1 + task["delta_omega_rad_s"]),
-                         revolutions=task["revolutions"])
-    result = SpinnerModel(params, r_range_mm=task["r_range_mm"]).simulate()
-    cls = classify_result(result)
-    return {
-        "d_over_lambda": task["d_over_lambda"],
-        "d_mm": task["d_mm"],
-        "delta_omega_rad_s": task["delta_omega_rad_s"],
-        "mode": cls.mode,
-        "locked": cls.mode != "drift",
-        "drift_rate_rad_s": cls.drift_rate_rad_s,
-    }
-
-
-def locking_band(
-    base: SimParams,
-    d_over_lambda: Sequence[float],
-    delta_omega_rad_s: Sequence[float],
-    revolutions: float = 20.0,
-    workers: int | None = None,
-    scheduler_address: Any = None,
-    progress: bool = True,
-) -> list[dict[str, Any]]:
-    """Locked or drifting after ``revolutions`` over (d/lambda, Delta Omega) (Fig. 6h).
-
-    Omega_1 is the base free speed, Omega_2 = Omega_1 + Delta Omega, phi(0) = 0, both
-    start at their free speed (paper, Fig. 6g).
-    """
-    d_mm, r_range = _sweep_spacings(base, d_over_lambda)
-    tasks = [
-        {
-            "base": base,
-            "d_over_lambda": float(dl),
-            "d_mm": dm,
-            "delta_omega_rad_s": float(dw),
-            "revolutions": revolutions,
-            "r_range_mm": r_range,
-        }
-        for dl, dm in zip(d_over_lambda, d_mm, strict=True)
-        for dw in delta_omega_rad_s
-    ]
-    return run_tasks(
-        _locking_task, tasks, workers=workers, scheduler_address=scheduler_address, progress=progress,
-        desc="locking-band",
-    )
-
-
-# ----------------------------------------------------------------------------- output
-def write_rows_csv(rows: Sequence[dict[str, Any]], path: str | Path) -> None:
-    """Rows of a sweep as CSV, floats at full double precision (repr)."""
-    if not rows:
-        raise ValueError("no rows to write")
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        keys = list(rows[0])
-        w.writerow(keys)
-        for row in rows:
-            w.writerow([repr(v) if isinstance(v, float) else v for v in (row[k] for k in keys)])
-
-
-def plot_mean_phase_sweep(rows: Sequence[dict[str, Any]], path: str | Path) -> None:
-    """Mean phase versus d/lambda coloured by phi(0); amplitude death marked with crosses (Fig. 5b)."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
-    live = [r for r in rows if not r["amplitude_death"]]
-    dead = [r for r in rows if r["amplitude_death"]]
-    sc = ax.scatter([r["d_over_lambda"] for r in live], [r["mean_phase_rad"] for r in live],
-                    c=[r["phi0_rad"] for r in live], cmap="viridis", vmin=0.0, vmax=math.pi / 3.0, s=18)
-    if dead:
-        ax.scatter([r["d_over_lambda"] for r in dead], [r["mean_phase_rad"] for r in dead], marker="x",
-                   color="darkred", s=30, label="amplitude death")
-        ax.legend(fontsize=8)
-    fig.colorbar(sc, ax=ax, label="φ(0) (rad)")
-    ax.set_xlabel("d/λ")
-    ax.set_ylabel("mean phase φ̄ (rad)")
-    ax.set_ylim(-0.05, math.pi / 3.0 + 0.05)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def plot_locking_band(rows: Sequence[dict[str, Any]], path: str | Path) -> None:
-    """Locked (filled) / drifting (empty) over (d/lambda, Delta Omega) (Fig. 6h)."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
-    for locked, style in ((True, {"color": "tab:blue", "label": "phase locking"}),
-                          (False, {"facecolors": "none", "edgecolors": "tab:red", "label": "phase drift"})):
-        sel = [r for r in rows if r["locked"] == locked]
-        if sel:
-            ax.scatter([r["d_over_lambda"] for r in sel], [r["delta_omega_rad_s"] for r in sel], s=16, **style)
-    ax.set_xlabel("d/λ")
-    ax.set_ylabel("ΔΩ (rad/s)")
-    ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def plot_phase_series(series: PhaseSeries, path: str | Path) -> None:
     """phi(t) (faint) and its one-revolution trailing mean (Fig. 5a style)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.5), constrained_layout=True)
     ax.plot(series.t_s, series.phi_rad, color="0.7", lw=0.8, label="φ")
     ax.plot(series.t_s, series.phi_smooth_rad, color="tab:blue", label="one-revolution trailing mean")
@@ -354,7 +188,8 @@ def plot_phase_series(series: PhaseSeries, path: str | Path) -> None:
     plt.close(fig)
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (files only, no display)."""
     import matplotlib
 
     matplotlib.use("Agg")

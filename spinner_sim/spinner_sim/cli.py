@@ -68,6 +68,31 @@ def _per_spinner(values: list[float], n: int, name: str) -> list[float]:
     return values
 
 
+def _add_torque_options(parser: argparse.ArgumentParser, default: str) -> None:
+    from .dynamics import TORQUE_METHODS
+    from .pair_map import DEFAULT_MAP_REL_TOL
+
+    parser.add_argument("--method-torques", choices=TORQUE_METHODS, default=default,
+                        help="wave torques: direct point-pair sums (the reference) or map (periodic Fourier map "
+                             f"of each fixed pair, built once; default {default})")
+    parser.add_argument("--map-rel-tol", type=float, default=DEFAULT_MAP_REL_TOL,
+                        help="error target of the torque map, relative to max|tau| (resolution chosen to meet it)")
+
+
+def _range(lo: float | None, hi: float | None, n: int | None, default: float, name: str) -> list[float] | None:
+    """The values of an optional --NAME-min/--NAME-max/--n-NAME axis (None: the base value only)."""
+    if lo is None and hi is None and n is None:
+        return None
+    lo = default if lo is None else lo
+    hi = lo if hi is None else hi
+    n = (1 if lo == hi else 2) if n is None else n
+    if n < 1:
+        raise CliError(f"--n-{name} must be >= 1, got {n}")
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+        raise CliError(f"need finite --{name}-min <= --{name}-max, got {lo} and {hi}")
+    return [float(v) for v in np.linspace(lo, hi, n)]
+
+
 class SimulateVerb(Verb):
     """``spinner-lab simulate``: integrate the model and write the trajectory CSV."""
 
@@ -89,6 +114,7 @@ class SimulateVerb(Verb):
         parser.add_argument("--sample-hz", type=float, help="sample the dense solution at this rate, Hz")
         parser.add_argument("--plot", type=Path, help="optional PNG of phi(t) and its trailing mean (pairs)")
         parser.add_argument("--phase-out", type=Path, help="optional CSV t_s, phi_rad, phi_smooth_rad (pairs)")
+        _add_torque_options(parser, "direct")
 
     def main(self, args: argparse.Namespace) -> int:
         from .dynamics import SpinnerModel
@@ -126,7 +152,7 @@ class SimulateVerb(Verb):
                     s[key] = v
         params = _params(data)
         try:
-            result = SpinnerModel(params).simulate()
+            result = SpinnerModel(params, torques=args.method_torques, map_rel_tol=args.map_rel_tol).simulate()
         except ValueError as exc:
             raise CliError(str(exc)) from None
         if not result.success:
@@ -203,9 +229,10 @@ class ForceProfileVerb(Verb):
 
 
 class SweepVerb(Verb):
-    """``spinner-lab sweep``: the Fig. 5b mean-phase sweep or the Fig. 6h locking band."""
+    """``spinner-lab sweep``: the Fig. 5b mean-phase or Fig. 6h locking-band atlas, over d/lambda and f, gamma."""
 
-    help = "parameter sweeps of the model (Fig. 5b mean phase, Fig. 6h locking band), in parallel"
+    help = ("parameter atlases of the model (Fig. 5b mean phase, Fig. 6h locking band) over d/lambda, phi(0) or "
+            "Delta Omega, f and gamma, in parallel (local cores or a Dask cluster)")
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         _add_config_options(parser)
@@ -222,9 +249,16 @@ class SweepVerb(Verb):
         parser.add_argument("--scheduler", help="Dask scheduler address; run on that cluster instead")
         parser.add_argument("--out", type=Path, required=True, help="CSV to write")
         parser.add_argument("--plot", type=Path, help="PNG to write")
+        parser.add_argument("--frequency-hz-min", type=float, help="first drive frequency, Hz (default: the config's)")
+        parser.add_argument("--frequency-hz-max", type=float, help="last drive frequency, Hz")
+        parser.add_argument("--n-frequency", type=int, help="number of drive frequencies (default 1, or 2 with a max)")
+        parser.add_argument("--gamma-g-min", type=float, help="first peak acceleration, g (default: the config's)")
+        parser.add_argument("--gamma-g-max", type=float, help="last peak acceleration, g")
+        parser.add_argument("--n-gamma", type=int, help="number of accelerations (default 1, or 2 with a max)")
+        _add_torque_options(parser, "map")
 
     def main(self, args: argparse.Namespace) -> int:
-        from . import analysis as A
+        from . import atlas as A
 
         base = _params(_config_dict(args))
         for name in ("n_d", "n_initial", "n_delta_omega"):
@@ -237,21 +271,28 @@ class SweepVerb(Verb):
         if args.revolutions is not None and not args.revolutions > 0.0:
             raise CliError(f"--revolutions must be > 0, got {args.revolutions}")
         dl = np.linspace(args.d_over_lambda_min, args.d_over_lambda_max, args.n_d)
+        drives = {
+            "frequency_hz": _range(args.frequency_hz_min, args.frequency_hz_max, args.n_frequency, base.drive.f_hz,
+                                   "frequency-hz"),
+            "gamma_g": _range(args.gamma_g_min, args.gamma_g_max, args.n_gamma, base.drive.gamma_g, "gamma-g"),
+            "method_torques": args.method_torques,
+            "map_rel_tol": args.map_rel_tol,
+        }
         try:
             if args.kind == "mean-phase":
                 rows = A.mean_phase_sweep(base, dl, args.n_initial, args.revolutions or 6.0,
-                                          workers=args.workers, scheduler_address=args.scheduler)
-                plot = A.plot_mean_phase_sweep
+                                          workers=args.workers, scheduler_address=args.scheduler, **drives)
             else:
                 dw = np.linspace(args.delta_omega_min, args.delta_omega_max, args.n_delta_omega)
                 rows = A.locking_band(base, dl, dw, args.revolutions or 20.0,
-                                      workers=args.workers, scheduler_address=args.scheduler)
-                plot = A.plot_locking_band
+                                      workers=args.workers, scheduler_address=args.scheduler, **drives)
         except ValueError as exc:
             raise CliError(str(exc)) from None
         A.write_rows_csv(rows, args.out)
-        if args.plot is not None:
-            plot(rows, args.plot)
+        if args.plot is not None and args.kind == "mean-phase":
+            A.plot_mean_phase_sweep(rows, args.plot)
+        elif args.plot is not None:
+            A.plot_locking_band(rows, args.plot, base)
         print(f"wrote {args.out}: {len(rows)} simulations")
         return 0
 

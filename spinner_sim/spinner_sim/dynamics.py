@@ -21,8 +21,10 @@ torque is bounded by :func:`cutoff_error_bound`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -32,10 +34,15 @@ from scipy.integrate import solve_ivp
 from scipy.spatial import cKDTree
 
 from . import fast_torques
+from .fast_map import STATUS_FINISHED, integrate_rk45, map_rhs, map_torques
 from .geometry import N_POINTS, max_radius_mm, point_mass_g, skeleton_mm
+from .pair_map import DEFAULT_MAP_REL_TOL, PairMap, PairMapSet, build_pair_map
 from .params import Drive, Fluid, SimParams
+from .wave_force import DEFAULT_TABLE_REL_TOL
 
 MIN_TABLE_R_MM = 0.5  # smallest r the kernel is asked to tabulate
+MAP_SAMPLE_TABLE_REL_TOL = 1e-10  # force table behind the torque maps' samples (the direct sum's: 1e-7)
+TORQUE_METHODS = ("direct", "map")
 _CHUNK_POINT_PAIRS = 1 << 20  # point pairs per vectorised block (about 8 MB per float array)
 
 
@@ -56,20 +63,22 @@ def point_source_force(fluid: Fluid, drive: Drive, alpha: float, point_mass: flo
     )
 
 
-def force_table(fluid: Fluid, drive: Drive, alpha: float, point_mass: float, r_min_mm: float, r_max_mm: float):
-    """The kernel's ``ForceTable`` over [r_min_mm, r_max_mm] for one drive.
+def force_table(fluid: Fluid, drive: Drive, alpha: float, point_mass: float, r_min_mm: float, r_max_mm: float,
+                rel_tol: float = DEFAULT_TABLE_REL_TOL):
+    """The kernel's ``ForceTable`` over [r_min_mm, r_max_mm] for one drive (error <= rel_tol x max|F|).
 
     F scales with gamma^2 at fixed frequency, so the table is built (and cached) once
     per frequency and range at gamma = 1 g and scaled: following the shaker's
     acceleration costs no rebuild.
     """
-    unit = _unit_force_table(fluid, drive.f_hz, alpha, point_mass, r_min_mm, r_max_mm)
+    unit = _unit_force_table(fluid, drive.f_hz, alpha, point_mass, r_min_mm, r_max_mm, rel_tol)
     return unit.scaled(drive.gamma_g**2)
 
 
 @lru_cache(maxsize=32)
-def _unit_force_table(fluid: Fluid, f_hz: float, alpha: float, point_mass: float, r_min_mm: float, r_max_mm: float):
-    return point_source_force(fluid, Drive(f_hz, 1.0), alpha, point_mass).table(r_min_mm, r_max_mm)
+def _unit_force_table(fluid: Fluid, f_hz: float, alpha: float, point_mass: float, r_min_mm: float, r_max_mm: float,
+                      rel_tol: float):
+    return point_source_force(fluid, Drive(f_hz, 1.0), alpha, point_mass).table(r_min_mm, r_max_mm, rel_tol)
 
 
 def centre_pairs(centres_mm: np.ndarray, cutoff_mm: float | None) -> np.ndarray:
@@ -141,6 +150,14 @@ class SpinnerModel:
     loop of :mod:`.fast_torques`; ``"numpy"`` with the broadcast numpy expression
     (always used for ``exact``). A model reuses its work buffers: use one model per
     thread.
+
+    ``torques="direct"`` (default) sums the point pairs at every evaluation (the
+    reference); ``"map"`` evaluates each spinner pair's torques from its periodic
+    Fourier map (:mod:`.pair_map`, built once per distinct pair geometry from the
+    direct sum over a finer force table, to the measured error ``map_rel_tol`` x
+    max|tau|), valid because the centres are fixed. With maps, RK45 runs sampled
+    at ``t_eval`` go through the compiled integrator of :mod:`.ensemble` (the same
+    steps as solve_ivp), and :meth:`simulate_ensemble` integrates many runs at once.
     """
 
     def __init__(
@@ -149,11 +166,15 @@ class SpinnerModel:
         force: str = "table",
         r_range_mm: tuple[float, float] | None = None,
         backend: str = "compiled",
+        torques: str = "direct",
+        map_rel_tol: float = DEFAULT_MAP_REL_TOL,
     ) -> None:
         if force not in ("table", "exact"):
             raise ValueError(f"force must be 'table' or 'exact', got {force!r}")
         if backend not in ("compiled", "numpy"):
             raise ValueError(f"backend must be 'compiled' or 'numpy', got {backend!r}")
+        if torques not in TORQUE_METHODS:
+            raise ValueError(f"torques must be one of {TORQUE_METHODS}, got {torques!r}")
         self.params = params
         self.centres_mm = np.array([s.position_mm for s in params.spinners], dtype=float)
         self.free_speed_rad_s = np.array([s.free_speed_rad_s for s in params.spinners])
@@ -176,6 +197,7 @@ class SpinnerModel:
         self._bodies = np.stack([_complex(skeleton_mm(s.design, s.chirality)) for s in params.spinners])
         self._chunk = max(1, _CHUNK_POINT_PAIRS // (N_POINTS * N_POINTS))
         self.backend = backend if force == "table" else "numpy"
+        self._force_kind = force
         if self.backend == "compiled":
             self._d_xy = np.ascontiguousarray(np.column_stack([self._d.real, self._d.imag]))
             self._bodies_xy = np.ascontiguousarray(np.stack([self._bodies.real, self._bodies.imag], axis=-1))
@@ -188,6 +210,57 @@ class SpinnerModel:
                 self.free_speed_rad_s, 1.0 / params.tau_nu_s, 1.0 / params.inertia_g_mm2,
                 *self._kernel_args, np.empty(params.n),
             )
+        self.torque_method = torques
+        self.maps: PairMapSet | None = None
+        if torques == "map":
+            self.maps = self._build_maps(map_rel_tol)
+            size = self.maps.scratch_size
+            self._map_args = (self._pa, self._pb, self.maps.geometry, self.maps.coef_re, self.maps.coef_im)
+            self._map_scratch = (np.empty(params.n), np.empty(size), np.empty(size))
+
+    def _build_maps(self, rel_tol: float) -> PairMapSet:
+        """One :class:`PairMap` per distinct pair geometry (centre offset to 1e-9 mm, both skeletons)."""
+        keys: dict[tuple, int] = {}
+        maps: list[PairMap] = []
+        geometry = np.empty(len(self.pairs), dtype=np.intp)
+        for k, (a, b) in enumerate(self.pairs):
+            d = self._d[k]
+            key = (round(d.real, 9), round(d.imag, 9), self._bodies[a].tobytes(), self._bodies[b].tobytes())
+            if key not in keys:
+                keys[key] = len(maps)
+                maps.append(build_pair_map(self._pair_sampler(k), rel_tol))
+            geometry[k] = keys[key]
+        return PairMapSet.stack(tuple(maps), geometry)
+
+    def _pair_sampler(self, k: int):
+        """``(theta_a (Q,), theta_b (Q,)) -> (Q, 2)`` direct torques of spinner pair k alone (map samples).
+
+        With the force table, the samples come from a table 1000 times finer than the
+        direct sum's (MAP_SAMPLE_TABLE_REL_TOL), so that a map's measured error is its own.
+        """
+        a, b = int(self._pa[k]), int(self._pb[k])
+        d = self._d[k]
+        if self._force_kind == "exact":
+            def sample(theta_a: np.ndarray, theta_b: np.ndarray) -> np.ndarray:
+                out = np.empty((theta_a.size, 2))
+                theta = np.zeros(self.params.n)
+                for q in range(theta_a.size):
+                    theta[a], theta[b] = theta_a[q], theta_b[q]
+                    out[q] = [v[0] for v in self._pair_torques(np.exp(1j * theta), slice(k, k + 1))]
+                return out
+            return sample
+        p = self.params
+        table = force_table(p.fluid, p.drive, p.alpha, self.point_mass_g, *self.r_range_mm, MAP_SAMPLE_TABLE_REL_TOL)
+        start, step, coef = _table_grid(table)
+        bodies = np.ascontiguousarray(np.stack([self._bodies[[a, b]].real, self._bodies[[a, b]].imag], axis=-1))
+
+        def sample(theta_a: np.ndarray, theta_b: np.ndarray) -> np.ndarray:
+            out = np.empty((theta_a.size, 2))
+            lo, hi = fast_torques.pair_torques_at(np.ascontiguousarray(theta_a), np.ascontiguousarray(theta_b),
+                                                  d.real, d.imag, bodies, start, 1.0 / step, coef, out)
+            self._check_range(lo if lo < table.r_min_mm else hi if hi > table.r_max_mm else -1.0)
+            return out
+        return sample
 
     @property
     def tau_p(self) -> np.ndarray:
@@ -222,6 +295,10 @@ class SpinnerModel:
         if th.ndim == 2:
             return np.stack([self.torques(row) for row in th])
         n = self.params.n
+        if self.maps is not None:
+            tau = np.empty(n)
+            map_torques(np.ascontiguousarray(th), *self._map_args, 1.0, tau, *self._map_scratch[1:])
+            return tau
         if self.backend == "compiled":
             return self._compiled_torques(th)
         rot = np.exp(1j * th)
@@ -249,6 +326,9 @@ class SpinnerModel:
 
     def rhs(self, t_s: float, y: np.ndarray) -> np.ndarray:
         """d/dt (theta, omega) for the state y = (theta_1..N, omega_1..N)."""
+        if self.maps is not None:
+            return map_rhs(y, self.free_speed_rad_s, 1.0 / self.params.tau_nu_s,
+                                    1.0 / self.params.inertia_g_mm2, *self._map_args, 1.0, *self._map_scratch)
         if self.backend == "compiled":
             dy, bad = fast_torques.rhs(y, *self._rhs_args)
             self._check_range(bad)
@@ -262,43 +342,132 @@ class SpinnerModel:
 
     def initial_state(self) -> np.ndarray:
         """(theta(0), omega(0)) from the spinners' ``theta0_rad`` / ``omega0_rad_s``."""
-        sp = self.params.spinners
-        return np.array([s.theta0_rad for s in sp] + [s.initial_speed_rad_s for s in sp], dtype=float)
+        return _initial_state(self.params)
 
     def simulate(
         self, t_end_s: float | None = None, y0: np.ndarray | None = None, t_eval_s: np.ndarray | None = None
     ) -> SimResult:
-        """Integrate from t = 0 to ``t_end_s`` (default: the integrator's) with solve_ivp.
+        """Integrate from t = 0 to ``t_end_s`` (default: the integrator's).
 
         Samples: ``t_eval_s`` if given, else every 1/``sample_hz`` if set, else the
         solver's steps (dense output of the Dormand-Prince interpolant at t_eval).
+        solve_ivp does the work, except for mapped torques with RK45 and samples: then
+        the compiled transcription of the same algorithm (:mod:`.ensemble`).
         """
         opts = self.params.integrator
         t_end = opts.t_end_s if t_end_s is None else float(t_end_s)
         if not (math.isfinite(t_end) and t_end > 0.0):
             raise ValueError(f"t_end_s must be > 0, got {t_end_s!r}")
         if t_eval_s is None and opts.sample_hz is not None:
-            t_eval_s = np.arange(0.0, t_end * (1.0 + 1e-12), 1.0 / opts.sample_hz)
+            t_eval_s = _sample_times(t_end, opts.sample_hz)
         y_init = self.initial_state() if y0 is None else np.asarray(y0, dtype=float)
         if y_init.shape != (2 * self.params.n,):
             raise ValueError(f"y0 must have shape ({2 * self.params.n},), got {y_init.shape}")
+        if self._compiled_rk45(t_eval_s):
+            return self._integrate_compiled([self.params], y_init[None], t_end, np.asarray(t_eval_s, dtype=float))[0]
+        return self._solve_ivp(self.params, self.rhs, y_init, t_end, t_eval_s)
+
+    def simulate_ensemble(self, runs: Sequence[SimParams]) -> list[SimResult]:
+        """Integrate many runs of this model's geometry over the configured span; one result per run.
+
+        The runs may differ from the model's parameters only in the spinners' free
+        speeds, initial angles and speeds, and the drive's acceleration (the torques
+        scale with gamma^2). With mapped torques and RK45 sampled at ``sample_hz``, all
+        runs share the maps and go through one compiled call (each result's
+        ``wall_s`` is its share of it); otherwise each run is integrated on its own.
+        """
+        runs = list(runs)
+        key = _geometry_key(self.params)
+        for i, p in enumerate(runs):
+            if _geometry_key(p) != key:
+                raise ValueError(f"run {i} differs from the model in more than free speeds, initial state and "
+                                 "acceleration")
+        opts = self.params.integrator
+        t_eval = None if opts.sample_hz is None else _sample_times(opts.t_end_s, opts.sample_hz)
+        if self._compiled_rk45(t_eval):
+            y0 = np.array([_initial_state(p) for p in runs]).reshape(len(runs), 2 * self.params.n)
+            return self._integrate_compiled(runs, y0, opts.t_end_s, t_eval)
+        out = []
+        for p in runs:
+            if self.maps is None:
+                out.append(SpinnerModel(p, force=self._force_kind, r_range_mm=self.r_range_mm,
+                                        backend=self.backend).simulate())
+            else:
+                free = np.array([s.free_speed_rad_s for s in p.spinners])
+                scale = self._torque_scale(p)
+                args = (1.0 / p.tau_nu_s, 1.0 / p.inertia_g_mm2, *self._map_args, scale, *self._map_scratch)
+
+                def rhs(_t: float, y: np.ndarray, free: np.ndarray = free, args: tuple = args) -> np.ndarray:
+                    return map_rhs(y, free, *args)
+
+                out.append(self._solve_ivp(p, rhs, _initial_state(p), opts.t_end_s, t_eval))
+        return out
+
+    def _compiled_rk45(self, t_eval_s: np.ndarray | None) -> bool:
+        return self.maps is not None and self.params.integrator.method == "RK45" and t_eval_s is not None
+
+    def _torque_scale(self, p: SimParams) -> float:
+        """(gamma / gamma_model)^2: the mapped torques of run ``p``'s acceleration."""
+        g0, g = self.params.drive.gamma_g, p.drive.gamma_g
+        if g0 == 0.0:
+            if g != 0.0:
+                raise ValueError("a model built at gamma_g = 0 cannot scale its torques to another acceleration")
+            return 1.0
+        return (g / g0) ** 2
+
+    def _solve_ivp(self, p: SimParams, rhs: Any, y0: np.ndarray, t_end: float, t_eval: np.ndarray | None) -> SimResult:
+        opts = p.integrator
         kwargs: dict[str, Any] = {"rtol": opts.rtol, "atol": opts.atol}
         if opts.max_step_s is not None:
             kwargs["max_step"] = opts.max_step_s
         start = time.perf_counter()
-        sol = solve_ivp(self.rhs, (0.0, t_end), y_init, method=opts.method, t_eval=t_eval_s, **kwargs)
+        sol = solve_ivp(rhs, (0.0, t_end), y0, method=opts.method, t_eval=t_eval, **kwargs)
         wall = time.perf_counter() - start
+        n = p.n
+        return SimResult(t_s=sol.t, theta_rad=sol.y[:n].T.copy(), omega_rad_s=sol.y[n:].T.copy(), params=p,
+                         nfev=int(sol.nfev), wall_s=wall, success=bool(sol.success), message=str(sol.message))
+
+    def _integrate_compiled(self, runs: list[SimParams], y0: np.ndarray, t_end: float,
+                            t_eval: np.ndarray) -> list[SimResult]:
+        if t_eval.ndim != 1 or np.any(np.diff(t_eval) <= 0.0) or (t_eval.size and (t_eval[0] < 0.0 or
+                                                                                      t_eval[-1] > t_end)):
+            raise ValueError("t_eval_s must increase strictly within [0, t_end_s]")
+        opts = self.params.integrator
+        free = np.array([[s.free_speed_rad_s for s in p.spinners] for p in runs]).reshape(len(runs), self.params.n)
+        start = time.perf_counter()
+        y, nfev, status, n_out = integrate_rk45(
+            y0, free, np.array([self._torque_scale(p) for p in runs]), t_end, t_eval, rtol=opts.rtol,
+            atol=opts.atol, max_step_s=opts.max_step_s, tau_nu_s=self.params.tau_nu_s,
+            inertia_g_mm2=self.params.inertia_g_mm2, pairs=self.pairs, geometry=self.maps.geometry,
+            coef_re=self.maps.coef_re, coef_im=self.maps.coef_im)
+        wall = (time.perf_counter() - start) / max(1, len(runs))
         n = self.params.n
-        return SimResult(
-            t_s=sol.t,
-            theta_rad=sol.y[:n].T.copy(),
-            omega_rad_s=sol.y[n:].T.copy(),
-            params=self.params,
-            nfev=int(sol.nfev),
-            wall_s=wall,
-            success=bool(sol.success),
-            message=str(sol.message),
-        )
+        out = []
+        for i, p in enumerate(runs):
+            ok = bool(status[i] == STATUS_FINISHED)
+            k = int(n_out[i])
+            out.append(SimResult(t_s=t_eval[:k].copy(), theta_rad=y[i, :k, :n].copy(), omega_rad_s=y[i, :k, n:].copy(),
+                                 params=p, nfev=int(nfev[i]), wall_s=wall, success=ok,
+                                 message="The solver successfully reached the end of the integration interval."
+                                 if ok else "Required step size is less than spacing between numbers."))
+        return out
+
+
+def _initial_state(p: SimParams) -> np.ndarray:
+    sp = p.spinners
+    return np.array([s.theta0_rad for s in sp] + [s.initial_speed_rad_s for s in sp], dtype=float)
+
+
+def _sample_times(t_end_s: float, sample_hz: float) -> np.ndarray:
+    """Uniform samples from 0 to t_end_s (inclusive to rounding) at sample_hz."""
+    return np.arange(0.0, t_end_s * (1.0 + 1e-12), 1.0 / sample_hz)
+
+
+def _geometry_key(p: SimParams) -> SimParams:
+    """``p`` with what an ensemble may vary set to fixed values (free speeds, initial state, acceleration)."""
+    spinners = tuple(dataclasses.replace(s, free_speed_rad_s=0.0, theta0_rad=0.0, omega0_rad_s=None)
+                     for s in p.spinners)
+    return p.replace(spinners=spinners, drive=Drive(p.drive.f_hz, 1.0))
 
 
 def simulate(params: SimParams, force: str = "table") -> SimResult:

@@ -117,3 +117,27 @@ def rhs(y, free_speed, inv_tau_nu, inv_inertia, pa, pb, d, bodies, r_min, r_max,
         out[i] = y[n + i]
         out[n + i] = (free_speed[i] - y[n + i]) * inv_tau_nu + tau[i] * inv_inertia
     return out, bad
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
+def pair_torques_at(theta_a, theta_b, dx, dy, bodies, grid_start, inv_step, coef, out):
+    """Torques of ONE spinner pair at many angle pairs: out[q] = (tau_a, tau_b) at (theta_a[q], theta_b[q]).
+
+    ``bodies`` (2, 24, 2): the skeletons of a and b; (dx, dy) = c_b - c_a, mm; the table
+    as in :func:`pair_torques`. Returns (min, max) point-pair distance over all q, mm.
+    """
+    npts = bodies.shape[1]
+    ux, uy, wx, wy = np.empty(npts), np.empty(npts), np.empty(npts), np.empty(npts)
+    gx, gy = np.empty(npts), np.empty(npts)
+    theta = np.empty(2)
+    lo = math.inf
+    hi = -math.inf
+    for q in range(theta_a.shape[0]):
+        theta[0] = theta_a[q]
+        theta[1] = theta_b[q]
+        ta, tb, lo_q, hi_q = _one_pair(theta, 0, 1, dx, dy, bodies, grid_start, inv_step, coef, ux, uy, wx, wy, gx, gy)
+        out[q, 0] = ta
+        out[q, 1] = tb
+        lo = min(lo, lo_q)
+        hi = max(hi, hi_q)
+    return lo, hi

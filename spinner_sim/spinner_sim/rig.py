@@ -47,11 +47,15 @@ class SimRig:
 
     ``params`` gives the spinners, fluid and constants; its ``drive`` is the initial
     drive, and each spinner's ``free_speed_rad_s`` is the free speed at gamma_ref.
+    ``method_torques``: "direct" point-pair sums or "map" (a torque map per frequency;
+    see :class:`.dynamics.SpinnerModel`).
     Times are simulated seconds from the start (``t_s``).
     """
 
-    def __init__(self, params: SimParams, assumption: DriveAssumption | None = None) -> None:
+    def __init__(self, params: SimParams, assumption: DriveAssumption | None = None,
+                 method_torques: str = "direct") -> None:
         self.assumption = assumption or DriveAssumption()
+        self.method_torques = method_torques
         self.params = params
         self.t_s = 0.0
         self._model_f_hz = float("nan")
@@ -81,7 +85,7 @@ class SimRig:
 
     def _build(self, f_hz: float) -> None:
         drive = Drive(f_hz=f_hz, gamma_g=self.assumption.gamma_ref_g)
-        self._model = SpinnerModel(self.params.replace(drive=drive))
+        self._model = SpinnerModel(self.params.replace(drive=drive), torques=self.method_torques)
         self._model_f_hz = f_hz
 
     def set_drive(self, f_hz: float, gamma_g: float) -> None:

@@ -80,6 +80,7 @@ PARAMS = [
     ParamSpec("publish_raw", True, "publish camera/image_raw"),
     ParamSpec("seed", 1, "seed of the rendered noise and jitter", 0, 2**31 - 1),
     ParamSpec("frame_id", "camera", "frame_id of images, camera_info and states"),
+    ParamSpec("method_torques", "direct", "wave torques: direct (point-pair sums) or map (periodic map per pair)"),
 ]
 
 
@@ -111,7 +112,8 @@ class SimNode(Node):
         self.v = declare_parameters(self, PARAMS)
         if self.v["output_mode"] not in ("camera", "model"):
             raise ValueError(f"output_mode must be 'camera' or 'model', got {self.v['output_mode']!r}")
-        self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]))
+        self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]),
+                          self.v["method_torques"])
         self.camera_mode = self.v["output_mode"] == "camera"
         if self.camera_mode:
             self.camera = CameraModel(width_px=self.v["width_px"], height_px=self.v["height_px"],

@@ -35,39 +35,45 @@ def run_tasks(
     scheduler_address: Any = None,
     progress: bool = True,
     desc: str = "sweep",
+    sizes: Sequence[int] | None = None,
 ) -> list[Any]:
     """``[fn(t) for t in tasks]``, computed in parallel; results in task order.
 
     ``workers``: local processes (default: all cores; 1 runs in this process).
     ``scheduler_address``: a Dask scheduler address or a ``distributed.Client``;
-    when given, ``workers`` is ignored.
+    when given, ``workers`` is ignored. ``sizes``: the progress bar's units per task
+    (e.g. simulations; default 1 each).
     """
     tasks = list(tasks)
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
-    bar = tqdm(total=len(tasks), desc=desc, file=sys.stderr, disable=not progress or not tasks)
+    units = [1] * len(tasks) if sizes is None else [int(s) for s in sizes]
+    if len(units) != len(tasks):
+        raise ValueError(f"sizes has {len(units)} entries for {len(tasks)} tasks")
+    bar = tqdm(total=sum(units), desc=desc, file=sys.stderr, disable=not progress or not tasks)
     try:
         if scheduler_address is not None:
-            return _run_dask(fn, tasks, scheduler_address, bar)
+            return _run_dask(fn, tasks, scheduler_address, bar, units)
         n = default_workers() if workers is None else int(workers)
         if n == 1 or len(tasks) <= 1:
             out = []
-            for t in tasks:
+            for t, u in zip(tasks, units, strict=True):
                 out.append(fn(t))
-                bar.update()
+                bar.update(u)
             return out
         results: list[Any] = [None] * len(tasks)
         with ProcessPoolExecutor(max_workers=min(n, len(tasks))) as pool:
             futures = {pool.submit(fn, t): i for i, t in enumerate(tasks)}
             for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                bar.update()
+                i = futures[fut]
+                results[i] = fut.result()
+                bar.update(units[i])
         return results
     finally:
         bar.close()
 
 
-def _run_dask(fn: Callable[[Any], Any], tasks: list[Any], scheduler: Any, bar: tqdm) -> list[Any]:
+def _run_dask(fn: Callable[[Any], Any], tasks: list[Any], scheduler: Any, bar: tqdm, units: list[int]) -> list[Any]:
     from distributed import Client
     from distributed import as_completed as dask_as_completed
 
@@ -77,8 +83,9 @@ def _run_dask(fn: Callable[[Any], Any], tasks: list[Any], scheduler: Any, bar: t
         index = {f.key: i for i, f in enumerate(futures)}
         results: list[Any] = [None] * len(tasks)
         for fut in dask_as_completed(futures):
-            results[index[fut.key]] = fut.result()
-            bar.update()
+            i = index[fut.key]
+            results[i] = fut.result()
+            bar.update(units[i])
         return results
     finally:
         if client is not scheduler:

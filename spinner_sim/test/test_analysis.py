@@ -9,6 +9,7 @@ from spinner_sim.params import SimParams
 from spinner_sim.sweep import run_tasks
 
 from spinner_sim import analysis as A
+from spinner_sim import atlas
 
 BASE = SimParams()
 
@@ -37,23 +38,23 @@ def test_torque_map_writers(tmp_path):
 def test_mean_phase_sweep_marks_amplitude_death_and_is_identical_in_parallel(tmp_path):
     kwargs = {"n_initial": 2, "revolutions": 3.0, "progress": False}
     dl = [5.0, 7.86]
-    serial = A.mean_phase_sweep(BASE, dl, workers=1, **kwargs)
-    parallel = A.mean_phase_sweep(BASE, dl, workers=2, **kwargs)
+    serial = atlas.mean_phase_sweep(BASE, dl, workers=1, **kwargs)
+    parallel = atlas.mean_phase_sweep(BASE, dl, workers=2, **kwargs)
     assert serial == parallel
     assert [r["phi0_rad"] for r in serial] == [0.0, math.pi / 3, 0.0, math.pi / 3]
     death = {(r["d_over_lambda"], r["phi0_rad"]): r["amplitude_death"] for r in serial}
     assert death[(5.0, math.pi / 3)] and not death[(7.86, 0.0)]
-    A.write_rows_csv(serial, tmp_path / "s.csv")
-    A.plot_mean_phase_sweep(serial, tmp_path / "s.png")
+    atlas.write_rows_csv(serial, tmp_path / "s.csv")
+    atlas.plot_mean_phase_sweep(serial, tmp_path / "s.png")
     rows = list(csv.DictReader(open(tmp_path / "s.csv")))
     assert float(rows[1]["mean_phase_rad"]) == serial[1]["mean_phase_rad"]
 
 
 def test_locking_band_locks_small_and_drifts_large_mismatch(tmp_path):
-    rows = A.locking_band(BASE, [7.86], [-0.04, 0.0], revolutions=12.0, workers=1, progress=False)  # d = 28 mm
+    rows = atlas.locking_band(BASE, [7.86], [-0.04, 0.0], revolutions=12.0, workers=1, progress=False)  # d = 28 mm
     assert [r["locked"] for r in rows] == [False, True]
     assert rows[0]["drift_rate_rad_s"] == pytest.approx(-0.037, abs=0.005)
-    A.plot_locking_band(rows, tmp_path / "b.png")
+    atlas.plot_locking_band(rows, tmp_path / "b.png")
     assert (tmp_path / "b.png").stat().st_size > 0
 
 
@@ -74,9 +75,9 @@ def test_dask_cluster_gives_the_same_results_as_local_processes():
 def test_dask_sweep_matches_the_local_sweep():
     distributed = pytest.importorskip("distributed")
     kwargs = {"n_initial": 2, "revolutions": 2.0, "progress": False}
-    local = A.mean_phase_sweep(BASE, [8.0], workers=1, **kwargs)
+    local = atlas.mean_phase_sweep(BASE, [8.0], workers=1, **kwargs)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c:
-        on_dask = A.mean_phase_sweep(BASE, [8.0], scheduler_address=c.scheduler_address, **kwargs)
+        on_dask = atlas.mean_phase_sweep(BASE, [8.0], scheduler_address=c.scheduler_address, **kwargs)
     assert on_dask == local
 
 

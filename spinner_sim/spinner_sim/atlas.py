@@ -10,7 +10,10 @@ Work: runs sharing a geometry and a frequency (all phi(0) or Delta Omega, and al
 gamma, of one d and f) form one group; with ``method_torques="map"`` (default) a task
 builds the group's torque map once and integrates its runs together
 (:meth:`.dynamics.SpinnerModel.simulate_ensemble`; the torques scale with gamma^2);
-with ``"direct"`` every run sums the point pairs through solve_ivp (the reference).
+with ``"direct"`` every run sums the point pairs through solve_ivp (the reference), over
+the force table the maps are sampled from (1e-10 of max|F|; the default 1e-7 table's
+torque error of ~3e-8 alone moves some mean phases by up to ~6e-3 rad, because RK45 at
+rtol 1e-3 turns any change of the right-hand side into a change of its steps).
 Tasks go through :func:`.sweep.run_tasks` (local processes or a Dask cluster), and
 every run is computed from the same inputs whatever the grouping, so the rows are
 identical locally and on a cluster.
@@ -28,11 +31,12 @@ import numpy as np
 from spinner_common.phase import fold_phase
 
 from .analysis import classify_result, pair_params, phase_series, pyplot, wavelength_mm
-from .dynamics import TORQUE_METHODS, SimResult, SpinnerModel, point_source_force
-from .geometry import max_radius_mm, point_mass_g
+from .dynamics import FINE_TABLE_REL_TOL, TORQUE_METHODS, SimResult, SpinnerModel, force_envelope
+from .geometry import max_radius_mm
 from .pair_map import DEFAULT_MAP_REL_TOL
 from .params import Drive, SimParams
 from .sweep import default_workers, run_tasks
+from .wave_force import NEWTON_PER_G_MM_S2
 
 FIG6G_D_OVER_LAMBDA = 7.9  # the spacing of Fig. 6g, marked on the locking-band atlas as in Fig. 6h
 _TASKS_PER_WORKER = 4  # split groups so that each worker gets at least this many tasks
@@ -89,7 +93,8 @@ def _group_task(task: dict[str, Any]) -> list[dict[str, Any]]:
                              torques="map", map_rel_tol=task["map_rel_tol"])
         results = model.simulate_ensemble(params)
     else:
-        results = [SpinnerModel(p, r_range_mm=task["r_range_mm"]).simulate() for p in params]
+        results = [SpinnerModel(p, r_range_mm=task["r_range_mm"], table_rel_tol=FINE_TABLE_REL_TOL).simulate()
+                   for p in params]
     for run, res in zip(task["runs"], results, strict=True):
         if not res.success:
             raise ValueError(f"integration failed at d = {run['d_mm']:.6g} mm: {res.message}")
@@ -165,17 +170,21 @@ def mean_phase_sweep(
     gamma_g: Sequence[float] | None = None,
     method_torques: str = "map",
     map_rel_tol: float = DEFAULT_MAP_REL_TOL,
+    phi0_rad: Sequence[float] | None = None,
 ) -> list[dict[str, Any]]:
     """Mean phase (folded into [0, pi/3]) after ``revolutions`` for each d/lambda x phi(0) (Fig. 5b).
 
-    phi(0) takes ``n_initial`` values uniformly in [0, pi/3]; both spinners start at
-    the free speed. Rows carry the mode of ``spinner_common.phase.classify``
-    (``amplitude_death`` marks stopped pairs), for every f in ``frequency_hz`` and
-    gamma in ``gamma_g`` (default: the base drive).
+    phi(0) takes ``n_initial`` values uniformly in [0, pi/3] (or the values ``phi0_rad``);
+    both spinners start at the free speed. Rows carry the mode of
+    ``spinner_common.phase.classify`` (``amplitude_death`` marks stopped pairs), for
+    every f in ``frequency_hz`` and gamma in ``gamma_g`` (default: the base drive).
+    phi(0) = pi/3 (anti-phase, the grid's end) is an exactly symmetric state: where it
+    is unstable, rounding decides when a run leaves it, so such rows may differ between
+    torque methods (or machines) while neighbouring phi(0) agree.
     """
     if isinstance(n_initial, bool) or int(n_initial) != n_initial or n_initial < 1:
         raise ValueError(f"n_initial must be a positive integer, got {n_initial!r}")
-    phi0 = [float(v) for v in np.linspace(0.0, math.pi / 3.0, int(n_initial))]
+    phi0 = [float(v) for v in np.linspace(0.0, math.pi / 3.0, int(n_initial))] if phi0_rad is None else phi0_rad
     return _sweep("mean-phase", base, d_over_lambda, phi0, revolutions, frequency_hz, gamma_g, method_torques,
                   map_rel_tol, workers, scheduler_address, progress)
 
@@ -255,39 +264,44 @@ def _figure(n_panels: int):
     return plt, fig, axes.ravel()
 
 
-def force_magnitude_n(base: SimParams, frequency_hz: float, gamma_g: float, r_mm: np.ndarray) -> np.ndarray:
-    """|F(r)| between two point sources of ``base``'s spinner at (f, gamma), N (exact evaluation)."""
-    m = point_mass_g(base.inertia_g_mm2, base.spinners[0].design)
-    kernel = point_source_force(base.fluid, Drive(frequency_hz, gamma_g), base.alpha, m)
-    return np.abs(np.asarray(kernel.exact(np.asarray(r_mm, dtype=float)), dtype=float)) * 1e-6
+def force_envelope_n(base: SimParams, frequency_hz: float, gamma_g: float, r_mm: np.ndarray) -> np.ndarray:
+    """E(r) = max over r' >= r of |F(r')| between two point sources of ``base``'s spinner at (f, gamma), N.
 
-
-def band_envelope(xs: np.ndarray, ys: np.ndarray, locked: np.ndarray, force: np.ndarray) -> float | None:
-    """Least-squares c in half-width(d) ~ c |F(d)| over the columns whose band is closed on both sides.
-
-    ``locked`` (Y, D) booleans over Delta Omega ``ys`` x d/lambda ``xs``; ``force`` (D,)
-    |F| at the columns' spacings. The half-width of a column is half the spread of its
-    locked Delta Omega values; None if no column qualifies.
+    The decaying envelope of the force magnitude (:func:`.dynamics.force_envelope`, exact evaluation).
     """
-    widths, forces = [], []
+    r = np.asarray(r_mm, dtype=float)
+    p = base.replace(drive=Drive(frequency_hz, gamma_g))
+    lam = wavelength_mm(p)
+    model = SpinnerModel(pair_params(p, max(float(r.max()), 2.0 * max_radius_mm() + lam)))
+    grid, env = force_envelope(model, max(0.5, float(r.min())), float(r.max()) + 2.0 * lam)
+    return np.interp(r, grid, env) * NEWTON_PER_G_MM_S2
+
+
+def band_envelope(xs: np.ndarray, ys: np.ndarray, locked: np.ndarray, envelope: np.ndarray) -> float | None:
+    """The smallest c with half-width(d) <= c E(d) over the columns whose band is closed on both sides.
+
+    ``locked`` (Y, D) booleans over uniform Delta Omega ``ys`` x d/lambda ``xs``; ``envelope``
+    (D,) the force envelope E at the columns' spacings. A column's band edges lie half a step
+    outside its extreme locked Delta Omega values; None if no column qualifies.
+    """
+    if ys.size < 2:
+        return None
+    step = float(np.mean(np.diff(ys)))
+    ratios = []
     for j in range(xs.size):
         col = locked[:, j]
-        if col.any() and not col[0] and not col[-1]:
-            widths.append(0.5 * (ys[col].max() - ys[col].min()))
-            forces.append(force[j])
-    if not widths or not np.any(np.asarray(forces) > 0):
-        return None
-    w, fm = np.asarray(widths), np.asarray(forces)
-    return float(np.dot(w, fm) / np.dot(fm, fm))
+        if col.any() and not col[0] and not col[-1] and envelope[j] > 0.0:
+            ratios.append(0.5 * (ys[col].max() - ys[col].min() + step) / envelope[j])
+    return max(ratios) if ratios else None
 
 
 def plot_locking_band(rows: Sequence[dict[str, Any]], path: str | Path, base: SimParams | None = None) -> None:
     """Fig. 6h as an atlas: drift rate d phi/dt over (d/lambda, Delta Omega), one panel per (f, gamma).
 
     The locked region (white, drift rate ~0) is outlined; the force-magnitude envelope
-    +-c |F(d)| of two point sources (c fitted to the band's half-width where it is
-    closed) is overlaid, and d/lambda = 7.9 (Fig. 6g) dashed. ``base`` supplies the
-    spinner and fluid for |F| (default: the reference parameters).
+    +-c E(d) of two point sources (:func:`force_envelope_n`, c the smallest that bounds
+    every closed band) is overlaid, and d/lambda = 7.9 (Fig. 6g) dashed. ``base``
+    supplies the spinner and fluid for the force (default: the reference parameters).
     """
     base = SimParams() if base is None else base
     panels = _panels(rows, "delta_omega_rad_s", "drift_rate_rad_s")
@@ -300,16 +314,16 @@ def plot_locking_band(rows: Sequence[dict[str, Any]], path: str | Path, base: Si
         if xs.size > 1 and ys.size > 1 and locked.any() and not locked.all():
             ax.contour(xs, ys, locked.astype(float), levels=[0.5], colors="k", linewidths=1.0)
         lam = wavelength_mm(base.replace(drive=Drive(f, g)))
-        c = band_envelope(xs, ys, locked, force_magnitude_n(base, f, g, xs * lam))
+        c = band_envelope(xs, ys, locked, force_envelope_n(base, f, g, xs * lam)) if g > 0.0 else None
         if c is not None and xs.size > 1:
             fine = np.linspace(xs[0], xs[-1], 400)
-            env = c * force_magnitude_n(base, f, g, fine * lam)
-            ax.plot(fine, env, "k--", lw=1.0, label=f"±c|F(d)|, c = {c:.3g} rad/(s N)")
+            env = c * force_envelope_n(base, f, g, fine * lam)
+            ax.plot(fine, env, "k--", lw=1.0, label=f"±c max|F(r ≥ d)|, c = {c:.3g} rad/(s N)")
             ax.plot(fine, -env, "k--", lw=1.0)
             ax.set_ylim(ys[0], ys[-1])
             ax.legend(fontsize=8, loc="upper right")
         if xs[0] <= FIG6G_D_OVER_LAMBDA <= xs[-1]:
-            ax.axvline(FIG6G_D_OVER_LAMBDA, color="w", ls="--", lw=1.0)
+            ax.axvline(FIG6G_D_OVER_LAMBDA, color="0.4", ls=":", lw=1.2)
         ax.set_xlabel("d/λ")
         ax.set_ylabel("ΔΩ = Ω₂ − Ω₁ (rad/s)")
         ax.set_title(f"locking band, f = {f:g} Hz, γ/g = {g:g}", fontsize=10)

@@ -41,7 +41,7 @@ from .params import Drive, Fluid, SimParams
 from .wave_force import DEFAULT_TABLE_REL_TOL
 
 MIN_TABLE_R_MM = 0.5  # smallest r the kernel is asked to tabulate
-MAP_SAMPLE_TABLE_REL_TOL = 1e-10  # force table behind the torque maps' samples (the direct sum's: 1e-7)
+FINE_TABLE_REL_TOL = 1e-10  # force table behind the torque maps' samples and the sweeps' direct reference
 TORQUE_METHODS = ("direct", "map")
 _CHUNK_POINT_PAIRS = 1 << 20  # point pairs per vectorised block (about 8 MB per float array)
 
@@ -144,7 +144,8 @@ class SpinnerModel:
 
     ``force="table"`` (default) uses the kernel's spline table over the r range of
     the interacting pairs (or over ``r_range_mm`` if given, so that several models,
-    e.g. a sweep over spacing, share one cached table); ``force="exact"`` evaluates
+    e.g. a sweep over spacing, share one cached table), to ``table_rel_tol`` x max|F|
+    (default 1e-7); ``force="exact"`` evaluates
     the kernel's direct ``exact`` at every step (slow reference).
     ``backend="compiled"`` (default, table only) evaluates the torques with the numba
     loop of :mod:`.fast_torques`; ``"numpy"`` with the broadcast numpy expression
@@ -168,6 +169,7 @@ class SpinnerModel:
         backend: str = "compiled",
         torques: str = "direct",
         map_rel_tol: float = DEFAULT_MAP_REL_TOL,
+        table_rel_tol: float = DEFAULT_TABLE_REL_TOL,
     ) -> None:
         if force not in ("table", "exact"):
             raise ValueError(f"force must be 'table' or 'exact', got {force!r}")
@@ -188,7 +190,7 @@ class SpinnerModel:
             lo, hi = float(r_range_mm[0]), float(r_range_mm[1])
         self.r_range_mm = (lo, hi)
         if force == "table":
-            self.force = force_table(params.fluid, params.drive, params.alpha, self.point_mass_g, lo, hi)
+            self.force = force_table(params.fluid, params.drive, params.alpha, self.point_mass_g, lo, hi, table_rel_tol)
         else:
             self.force = self.kernel.exact
         self._pa, self._pb = self.pairs[:, 0], self.pairs[:, 1]
@@ -228,7 +230,8 @@ class SpinnerModel:
             key = (round(d.real, 9), round(d.imag, 9), self._bodies[a].tobytes(), self._bodies[b].tobytes())
             if key not in keys:
                 keys[key] = len(maps)
-                maps.append(build_pair_map(self._pair_sampler(k), rel_tol))
+                same_body = np.array_equal(self._bodies[a], self._bodies[b])
+                maps.append(build_pair_map(self._pair_sampler(k), rel_tol, exchange_symmetric=same_body))
             geometry[k] = keys[key]
         return PairMapSet.stack(tuple(maps), geometry)
 
@@ -236,7 +239,7 @@ class SpinnerModel:
         """``(theta_a (Q,), theta_b (Q,)) -> (Q, 2)`` direct torques of spinner pair k alone (map samples).
 
         With the force table, the samples come from a table 1000 times finer than the
-        direct sum's (MAP_SAMPLE_TABLE_REL_TOL), so that a map's measured error is its own.
+        direct sum's default (FINE_TABLE_REL_TOL), so that a map's measured error is its own.
         """
         a, b = int(self._pa[k]), int(self._pb[k])
         d = self._d[k]
@@ -250,7 +253,7 @@ class SpinnerModel:
                 return out
             return sample
         p = self.params
-        table = force_table(p.fluid, p.drive, p.alpha, self.point_mass_g, *self.r_range_mm, MAP_SAMPLE_TABLE_REL_TOL)
+        table = force_table(p.fluid, p.drive, p.alpha, self.point_mass_g, *self.r_range_mm, FINE_TABLE_REL_TOL)
         start, step, coef = _table_grid(table)
         bodies = np.ascontiguousarray(np.stack([self._bodies[[a, b]].real, self._bodies[[a, b]].imag], axis=-1))
 

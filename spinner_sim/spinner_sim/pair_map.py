@@ -75,11 +75,23 @@ class PairMap:
         return out
 
 
-def _fourier(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(re, im) of c_mn, m = 0..K, n = -K..K, from (M, M, 2) samples on the periodic grid (M = 2K + 1)."""
+def _fourier(samples: np.ndarray, exchange_symmetric: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(re, im) of c_mn, m = 0..K, n = -K..K, from (M, M, 2) samples on the periodic grid (M = 2K + 1).
+
+    ``exchange_symmetric`` (identical bodies): a half turn of the pair about its midpoint swaps
+    the spinners and turns both by pi (= pi/3 modulo the period), so
+    tau_b(theta_a, theta_b) = tau_a(theta_b + pi/3, theta_a + pi/3), i.e. c^b_nm = (-1)^(m+n) c^a_mn.
+    Both sampled maps are averaged into one that holds this exactly, so that a symmetric state
+    (e.g. the anti-phase phi = pi/3 of equal speeds) stays symmetric to rounding, as with the direct sums.
+    """
     m_grid = samples.shape[0]
     k = (m_grid - 1) // 2
-    c = fft.fft2(samples, axes=(0, 1)) / (m_grid * m_grid)  # c[m, n] at m, n mod M
+    c = fft.fft2(samples, axes=(0, 1)) / (m_grid * m_grid)  # c[m, n, torque] at m, n mod M
+    if exchange_symmetric:
+        freq = np.fft.fftfreq(m_grid, 1.0 / m_grid).astype(int)
+        sign = np.where((freq[:, None] + freq[None, :]) % 2 == 0, 1.0, -1.0)
+        ca = 0.5 * (c[:, :, 0] + sign * c[:, :, 1].T)
+        c = np.stack([ca, sign * ca.T], axis=-1)
     rows = c[: k + 1]
     coef = np.concatenate([rows[:, m_grid - k :], rows[:, : k + 1]], axis=1)  # n = -K..K
     coef = np.moveaxis(coef, 2, 0)  # (2, K + 1, 2K + 1)
@@ -89,10 +101,12 @@ def _fourier(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def build_pair_map(
     sample: Callable[[np.ndarray, np.ndarray], np.ndarray],
     rel_tol: float = DEFAULT_MAP_REL_TOL,
+    exchange_symmetric: bool = False,
 ) -> PairMap:
     """The smallest map (K = 6, 8, ..., 30) whose measured error is <= ``rel_tol`` x max|tau|.
 
-    ``sample(theta_a, theta_b)`` returns the (Q, 2) direct torques at Q angle pairs.
+    ``sample(theta_a, theta_b)`` returns the (Q, 2) direct torques at Q angle pairs;
+    ``exchange_symmetric``: the two bodies are identical (see :func:`_fourier`).
     ValueError if even K = 30 misses the target (e.g. a target below the sampled
     evaluation's own noise).
     """
@@ -106,7 +120,7 @@ def build_pair_map(
         g = h * np.arange(m_grid)
         a, b = np.meshgrid(g, g, indexing="ij")
         samples = np.asarray(sample(a.ravel(), b.ravel()), dtype=float).reshape(m_grid, m_grid, 2)
-        re, im = _fourier(samples)
+        re, im = _fourier(samples, exchange_symmetric)
         trial = PairMap(re, im, 0.0, 0.0, 0.0)
         check = np.asarray(sample(a.ravel() + 0.5 * h, b.ravel() + 0.5 * h), dtype=float)
         err = float(np.max(np.abs(trial(a.ravel() + 0.5 * h, b.ravel() + 0.5 * h) - check)))

@@ -85,7 +85,8 @@ def test_camera_mode_frame_and_truth_share_the_exposure_stamp(probe):
 
 def test_reset_service_and_refused_parameters_keep_the_node_running(probe):
     probe.listen(SpinnerStateArray, "sim/ground_truth")
-    node = start_node("spinner_sim", "sim_node", "-p", "output_mode:=model", "-p", "real_time_factor:=5.0")
+    node = start_node("spinner_sim", "sim_node", "-p", "output_mode:=model", "-p", "real_time_factor:=5.0",
+                      "-p", "method_torques:=map")
     try:
         assert probe.spin_until(lambda: len(probe.msgs["sim/ground_truth"]) >= 2, 60.0), node.stderr
         bad = probe.call(ResetSim, "sim/reset", ResetSim.Request(theta_rad=[1.0, 2.0, 3.0]))
@@ -108,8 +109,10 @@ def test_reset_service_and_refused_parameters_keep_the_node_running(probe):
         stop(node)
 
 
-def test_bad_start_up_configuration_exits_with_a_clear_reason():
-    node = start_node("spinner_sim", "sim_node", "-p", "designs:=[main, star]", "-p", "chiralities:=[1, 1]")
+@pytest.mark.parametrize(("args", "reason"), [(("designs:=[main, star]", "chiralities:=[1, 1]"), "star"),
+                                              (("method_torques:=fast",), "method_torques")])
+def test_bad_start_up_configuration_exits_with_a_clear_reason(args, reason):
+    node = start_node("spinner_sim", "sim_node", *[a for arg in args for a in ("-p", arg)])
     _, err = node.communicate(timeout=60)
     assert node.returncode == 2
-    assert "star" in err
+    assert reason in err

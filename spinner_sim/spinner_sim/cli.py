@@ -79,15 +79,16 @@ def _add_torque_options(parser: argparse.ArgumentParser, default: str) -> None:
                         help="error target of the torque map, relative to max|tau| (resolution chosen to meet it)")
 
 
-def _range(lo: float | None, hi: float | None, n: int | None, default: float, name: str) -> list[float] | None:
-    """The values of an optional --NAME-min/--NAME-max/--n-NAME axis (None: the base value only)."""
+def _range(lo: float | None, hi: float | None, n: int | None, default: float, name: str,
+           n_name: str) -> list[float] | None:
+    """The values of an optional --NAME-min/--NAME-max/--N_NAME axis (None: the base value only)."""
     if lo is None and hi is None and n is None:
         return None
     lo = default if lo is None else lo
     hi = lo if hi is None else hi
     n = (1 if lo == hi else 2) if n is None else n
     if n < 1:
-        raise CliError(f"--n-{name} must be >= 1, got {n}")
+        raise CliError(f"--{n_name} must be >= 1, got {n}")
     if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
         raise CliError(f"need finite --{name}-min <= --{name}-max, got {lo} and {hi}")
     return [float(v) for v in np.linspace(lo, hi, n)]
@@ -273,8 +274,9 @@ class SweepVerb(Verb):
         dl = np.linspace(args.d_over_lambda_min, args.d_over_lambda_max, args.n_d)
         drives = {
             "frequency_hz": _range(args.frequency_hz_min, args.frequency_hz_max, args.n_frequency, base.drive.f_hz,
-                                   "frequency-hz"),
-            "gamma_g": _range(args.gamma_g_min, args.gamma_g_max, args.n_gamma, base.drive.gamma_g, "gamma-g"),
+                                   "frequency-hz", "n-frequency"),
+            "gamma_g": _range(args.gamma_g_min, args.gamma_g_max, args.n_gamma, base.drive.gamma_g, "gamma-g",
+                              "n-gamma"),
             "method_torques": args.method_torques,
             "map_rel_tol": args.map_rel_tol,
         }

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import DOP853, RK45, OdeSolver
 
-from .dynamics import SpinnerModel
+from .dynamics import TORQUE_METHODS, SpinnerModel
 from .params import Drive, SimParams
 
 
@@ -54,6 +54,8 @@ class SimRig:
 
     def __init__(self, params: SimParams, assumption: DriveAssumption | None = None,
                  method_torques: str = "direct") -> None:
+        if method_torques not in TORQUE_METHODS:
+            raise ValueError(f"method_torques must be one of {TORQUE_METHODS}, got {method_torques!r}")
         self.assumption = assumption or DriveAssumption()
         self.method_torques = method_torques
         self.params = params

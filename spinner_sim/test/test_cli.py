@@ -106,3 +106,50 @@ def test_torque_map_and_sweep_verbs_write_csv_and_png(tmp_path):
     assert (tmp_path / "s.png").stat().st_size > 0
     with pytest.raises(CliError, match="workers"):
         run(SweepVerb, ["--kind", "locking-band", "--workers", "0", "--out", str(tmp_path / "b.csv")])
+
+
+def test_simulate_with_torque_maps_follows_the_direct_run(tmp_path):
+    common = ["--t-end-s", "60", "--sample-hz", "3", "--theta0", "0,0.5"]
+    run(SimulateVerb, ["--out", str(tmp_path / "d.csv"), *common])
+    run(SimulateVerb, ["--out", str(tmp_path / "m.csv"), "--method-torques", "map", *common])
+    direct = np.loadtxt(tmp_path / "d.csv", delimiter=",", skiprows=1)
+    mapped = np.loadtxt(tmp_path / "m.csv", delimiter=",", skiprows=1)
+    assert direct.shape == mapped.shape and np.abs(direct - mapped).max() < 1e-3
+    with pytest.raises(CliError, match="rel_tol"):
+        run(SimulateVerb, ["--out", str(tmp_path / "x.csv"), "--method-torques", "map", "--map-rel-tol", "1e-17"])
+
+
+def test_sweep_atlas_over_frequency_and_gamma_with_either_torque_method(tmp_path):
+    grid = ["--kind", "locking-band", "--n-d", "2", "--d-over-lambda-min", "7", "--d-over-lambda-max", "8",
+            "--n-delta-omega", "2", "--delta-omega-min", "-0.04", "--delta-omega-max", "0", "--revolutions", "8",
+            "--frequency-hz-min", "80", "--frequency-hz-max", "90", "--gamma-g-min", "1.6", "--workers", "1"]
+    modes = {}
+    for method in ("direct", "map"):
+        out = tmp_path / f"{method}.csv"
+        assert run(SweepVerb, [*grid, "--method-torques", method, "--out", str(out),
+                               "--plot", str(tmp_path / f"{method}.png")]) == 0
+        rows = list(csv.DictReader(open(out)))
+        assert list(rows[0])[-2:] == ["frequency_hz", "gamma_g"] and len(rows) == 8
+        assert sorted({float(r["frequency_hz"]) for r in rows}) == [80.0, 90.0]
+        assert {float(r["gamma_g"]) for r in rows} == {1.6}
+        modes[method] = [r["mode"] for r in rows]
+        assert (tmp_path / f"{method}.png").read_bytes()[:4] == b"\x89PNG"
+    assert modes["direct"] == modes["map"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--n-frequency", "0"], "--n-frequency"),
+        (["--frequency-hz-min", "90", "--frequency-hz-max", "80"], "frequency-hz-min"),
+        (["--frequency-hz-min", "-5"], "f_hz"),
+        (["--gamma-g-min", "-1"], "gamma_g"),
+        (["--map-rel-tol", "0"], "map_rel_tol"),
+        (["--method-torques", "map", "--map-rel-tol", "nan"], "map_rel_tol"),
+    ],
+)
+def test_sweep_bad_axes_are_refused_before_any_run(tmp_path, argv, message):
+    with pytest.raises(CliError, match=message):
+        run(SweepVerb, ["--kind", "mean-phase", "--n-d", "1", "--workers", "1", "--out", str(tmp_path / "x.csv"),
+                        *argv])
+    assert not (tmp_path / "x.csv").exists()

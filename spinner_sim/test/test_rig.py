@@ -72,3 +72,15 @@ def test_reset_validates_and_applies():
     assert rig.t_s == 0.0 and rig.theta_rad == pytest.approx([0.5, 0.1]) and rig.omega_rad_s == pytest.approx([0, 0])
     with pytest.raises(ValueError, match="backwards"):
         rig.advance_to(1.0) or rig.advance_to(0.5)
+
+
+def test_the_rig_with_torque_maps_follows_the_direct_rig_and_rebuilds_on_a_new_frequency():
+    direct, mapped = SimRig(SimParams()), SimRig(SimParams(), method_torques="map")
+    for rig in (direct, mapped):
+        rig.advance_to(20.0)
+        rig.set_drive(70.0, 1.2)
+        rig.advance_to(40.0)
+    assert mapped.kernel_builds == 2 and mapped._model.maps is not None
+    assert mapped.theta_rad == pytest.approx(direct.theta_rad, abs=2e-3)  # integration error at rtol 1e-3
+    with pytest.raises(ValueError, match="method_torques"):
+        SimRig(SimParams(), method_torques="fast")

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import resource
 import sys
 import time
 from pathlib import Path
@@ -46,10 +47,23 @@ def load() -> str:
     return f"load average {os.getloadavg()[0]:.2f} / {os.getloadavg()[1]:.2f} (1 / 5 min) on {os.cpu_count()} cores"
 
 
+def cpu_s() -> float:
+    """CPU seconds of this process and of its finished children (the sweep's worker processes)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def timed(fn):
     t0 = time.perf_counter()
     out = fn()
     return time.perf_counter() - t0, out
+
+
+def timed_cpu(fn):
+    """(wall s, CPU s, result): on an idle machine wall ~ CPU / cores."""
+    c0 = cpu_s()
+    wall, out = timed(fn)
+    return wall, cpu_s() - c0, out
 
 
 def bench_maps() -> None:
@@ -85,40 +99,42 @@ def bench_ensembles() -> None:
           f"{nfev:.0f} evaluations per run, {t_all / 100 / nfev * 1e6:.2f} us each")
 
 
-def direct_sample(kind: str, grid: dict, n: int, workers: int, revolutions: float) -> float:
-    """Direct-method wall time of n points of ``grid`` (n/4 random d/lambda x 4 random second-axis values)
-    on ``workers`` processes, extrapolated to the whole grid."""
+def direct_sample(kind: str, grid: dict, n: int, workers: int, revolutions: float) -> tuple[float, float]:
+    """Direct-method wall and CPU time of n points of ``grid`` (n/4 random d/lambda x 4 random second-axis
+    values) on ``workers`` processes, extrapolated to the whole grid."""
     rng = np.random.default_rng(16)
     dls = rng.choice(grid["d_over_lambda"], size=n // 4, replace=False)
     common = {"workers": workers, "progress": False, "method_torques": "direct"}
     if kind == "locking-band":
         total = len(grid["d_over_lambda"]) * len(grid["delta_omega_rad_s"])
         dws = rng.choice(grid["delta_omega_rad_s"], size=4, replace=False)
-        t, rows = timed(lambda: atlas.locking_band(BASE, dls, dws, revolutions, **common))
+        t, cpu, rows = timed_cpu(lambda: atlas.locking_band(BASE, dls, dws, revolutions, **common))
     else:
         total = len(grid["d_over_lambda"]) * grid["n_initial"]
         phi = rng.choice(np.linspace(0.0, math.pi / 3.0, grid["n_initial"]), size=4, replace=False)
-        t, rows = timed(lambda: atlas.mean_phase_sweep(BASE, dls, phi0_rad=phi, revolutions=revolutions, **common))
-    return t / len(rows) * total
+        t, cpu, rows = timed_cpu(lambda: atlas.mean_phase_sweep(BASE, dls, phi0_rad=phi, revolutions=revolutions,
+                                                                **common))
+    return t / len(rows) * total, cpu / len(rows) * total
 
 
 def bench_atlases(n_direct: int) -> None:
     workers = default_workers()
     atlas.locking_band(BASE, [7.0], [0.0], 1.0, workers=workers, progress=False)  # warm the worker-side caches
     print(f"3. locking-band atlas 100 x 100 (10,000 runs of 20 revolutions), maps, {workers} processes; {load()}")
-    t_band, rows = timed(lambda: atlas.locking_band(BASE, **BAND, revolutions=20.0, workers=workers))
+    t_band, cpu, rows = timed_cpu(lambda: atlas.locking_band(BASE, **BAND, revolutions=20.0, workers=workers))
     locked = sum(r["locked"] for r in rows)
-    print(f"   {len(rows)} runs in {t_band:.1f} s (target <= 60 s); {locked} locked")
-    t_ref = direct_sample("locking-band", BAND, n_direct, workers, 20.0)
-    print(f"   direct method, {n_direct} sampled points on {workers} processes, extrapolated: {t_ref:.0f} s "
-          f"-> speed-up {t_ref / t_band:.0f}x")
+    print(f"   {len(rows)} runs in {t_band:.1f} s (target <= 60 s), {cpu:.1f} CPU s in all processes; {locked} locked")
+    t_ref, cpu_ref = direct_sample("locking-band", BAND, n_direct, workers, 20.0)
+    print(f"   direct method, {n_direct} sampled points on {workers} processes, extrapolated: {t_ref:.0f} s, "
+          f"{cpu_ref:.0f} CPU s -> speed-up {t_ref / t_band:.0f}x (wall), {cpu_ref / cpu:.0f}x (CPU)")
     print(f"4. mean-phase atlas 100 x 32 (3,200 runs of 6 revolutions), maps, {workers} processes; {load()}")
-    t_phase, rows = timed(lambda: atlas.mean_phase_sweep(BASE, **PHASE, revolutions=6.0, workers=workers))
+    t_phase, cpu, rows = timed_cpu(lambda: atlas.mean_phase_sweep(BASE, **PHASE, revolutions=6.0, workers=workers))
     deaths = sum(r["amplitude_death"] for r in rows)
-    print(f"   {len(rows)} runs in {t_phase:.1f} s (target <= 30 s); {deaths} end in amplitude death")
-    t_ref = direct_sample("mean-phase", PHASE, n_direct, workers, 6.0)
-    print(f"   direct method, {n_direct} sampled points, extrapolated: {t_ref:.0f} s "
-          f"-> speed-up {t_ref / t_phase:.0f}x")
+    print(f"   {len(rows)} runs in {t_phase:.1f} s (target <= 30 s), {cpu:.1f} CPU s in all processes; "
+          f"{deaths} end in amplitude death")
+    t_ref, cpu_ref = direct_sample("mean-phase", PHASE, n_direct, workers, 6.0)
+    print(f"   direct method, {n_direct} sampled points, extrapolated: {t_ref:.0f} s, {cpu_ref:.0f} CPU s "
+          f"-> speed-up {t_ref / t_phase:.0f}x (wall), {cpu_ref / cpu:.0f}x (CPU)")
 
 
 def bench_dask() -> None:

@@ -14,9 +14,10 @@ over spinner pairs x 24 x 24 points, chunked to bound memory); only pairs of
 different spinners appear. The pair force comes from the kernel's ``ForceTable``
 (a spline over the r range the fixed centres allow, built once per drive and
 cached), or from its direct ``exact`` evaluation (``force="exact"``, the slow
-baseline). Optionally spinner pairs whose centres are farther apart than
-``SimParams.cutoff_mm`` are skipped (a KD-tree neighbour list); the neglected
-torque is bounded by :func:`cutoff_error_bound`.
+baseline). With fixed centres the torques can instead come from a periodic map of
+each pair geometry (``torques="map"``, :mod:`.pair_map`). Optionally spinner pairs
+whose centres are farther apart than ``SimParams.cutoff_mm`` are skipped (a KD-tree
+neighbour list); the neglected torque is bounded by :func:`cutoff_error_bound`.
 """
 
 from __future__ import annotations
@@ -157,8 +158,8 @@ class SpinnerModel:
     Fourier map (:mod:`.pair_map`, built once per distinct pair geometry from the
     direct sum over a finer force table, to the measured error ``map_rel_tol`` x
     max|tau|), valid because the centres are fixed. With maps, RK45 runs sampled
-    at ``t_eval`` go through the compiled integrator of :mod:`.ensemble` (the same
-    steps as solve_ivp), and :meth:`simulate_ensemble` integrates many runs at once.
+    at ``t_eval`` go through the compiled integrator of :mod:`.fast_map` (the steps of
+    solve_ivp), and :meth:`simulate_ensemble` integrates many runs at once.
     """
 
     def __init__(
@@ -177,6 +178,8 @@ class SpinnerModel:
             raise ValueError(f"backend must be 'compiled' or 'numpy', got {backend!r}")
         if torques not in TORQUE_METHODS:
             raise ValueError(f"torques must be one of {TORQUE_METHODS}, got {torques!r}")
+        if torques == "map" and force != "table":
+            raise ValueError("torque maps are sampled from the force table: use force='table' with torques='map'")
         self.params = params
         self.centres_mm = np.array([s.position_mm for s in params.spinners], dtype=float)
         self.free_speed_rad_s = np.array([s.free_speed_rad_s for s in params.spinners])
@@ -238,20 +241,11 @@ class SpinnerModel:
     def _pair_sampler(self, k: int):
         """``(theta_a (Q,), theta_b (Q,)) -> (Q, 2)`` direct torques of spinner pair k alone (map samples).
 
-        With the force table, the samples come from a table 1000 times finer than the
-        direct sum's default (FINE_TABLE_REL_TOL), so that a map's measured error is its own.
+        The samples come from a force table 1000 times finer than the direct sum's
+        default (FINE_TABLE_REL_TOL), so that a map's measured error is its own.
         """
         a, b = int(self._pa[k]), int(self._pb[k])
         d = self._d[k]
-        if self._force_kind == "exact":
-            def sample(theta_a: np.ndarray, theta_b: np.ndarray) -> np.ndarray:
-                out = np.empty((theta_a.size, 2))
-                theta = np.zeros(self.params.n)
-                for q in range(theta_a.size):
-                    theta[a], theta[b] = theta_a[q], theta_b[q]
-                    out[q] = [v[0] for v in self._pair_torques(np.exp(1j * theta), slice(k, k + 1))]
-                return out
-            return sample
         p = self.params
         table = force_table(p.fluid, p.drive, p.alpha, self.point_mass_g, *self.r_range_mm, FINE_TABLE_REL_TOL)
         start, step, coef = _table_grid(table)

@@ -9,12 +9,15 @@ same Butcher tableau, initial-step selection, RMS error norm, step-size controll
 and t_eval sampling; only the order of floating-point sums differs. The tests check
 the steps (evaluation counts) and samples against solve_ivp on the same right-hand
 side. Why our own: solve_ivp spends about 40 us of interpreter time per evaluation,
-40 times the cost of a mapped evaluation here, and no kept library compiles scipy's
+80 times the cost of a mapped evaluation here, and no kept library compiles scipy's
 controller (which the paper's runs, and so the direct reference, use).
 
 Everything compiled lives in this one module because numba's cache does not notice
-edits to a compiled function in another module; no array views in the hot loops (in
-numba they cost more than the sums).
+edits to a compiled function in another module. The hot path is inlined into the
+integrator (``inline="always"``) and makes no array views: a call between compiled
+functions, or a view, costs more than the sums here (measured: 0.89 us per evaluation
+as separate functions, 0.50 us inlined). It is all IEEE arithmetic (no fastmath), so
+that the integrator's arithmetic stays that of scipy's.
 """
 
 from __future__ import annotations
@@ -24,10 +27,8 @@ import math
 import numpy as np
 from numba import njit
 
-_FAST = {"reassoc", "contract", "nsz", "arcp"}
 
-
-@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, inline="always")
 def _pair(cre, cim, g, theta_a, theta_b, zr, zi):
     """(tau_a, tau_b) of map ``g`` at (theta_a, theta_b); zr, zi: scratch of length >= 2K + 1."""
     k = cre.shape[2] - 1
@@ -71,7 +72,7 @@ def pair_many(cre, cim, theta_a, theta_b, out):
         out[q, 0], out[q, 1] = _pair(cre, cim, 0, theta_a[q], theta_b[q], zr, zi)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def map_torques(theta, pa, pb, geom, cre, cim, scale, tau, zr, zi):
     """Fill ``tau`` (N,) with each spinner's wave torque (g mm^2/s^2) times ``scale``.
 
@@ -90,7 +91,7 @@ def map_torques(theta, pa, pb, geom, cre, cim, scale, tau, zr, zi):
         tau[b] += scale * tb
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def map_rhs_into(y, free_speed, inv_tau_nu, inv_inertia, pa, pb, geom, cre, cim, scale, tau, zr, zi, out, row):
     """out[row] = d/dt (theta, omega) = (omega, (Omega - omega) / tau_nu + tau / I), mapped torques."""
     n = free_speed.shape[0]
@@ -155,9 +156,8 @@ def _one(y0, free_speed, scale_tau, t_bound, t_eval, rtol, atol, max_step, inv_t
     zr = np.empty(cre.shape[3])
     zi = np.empty(cre.shape[3])
     K = np.empty((9, n))  # rows 0..6: the stages of a step; 7: f = f(t, y); 8: scratch
-    args = (free_speed, inv_tau_nu, inv_inertia, pa, pb, geom, cre, cim, scale_tau, tau, zr, zi)
     y = y0.copy()
-    map_rhs_into(y, *args, K, 7)
+    map_rhs_into(y, free_speed, inv_tau_nu, inv_inertia, pa, pb, geom, cre, cim, scale_tau, tau, zr, zi, K, 7)
     f = K[7]
     nfev = 1
     # select_initial_step (scipy.integrate._ivp.common), order 4
@@ -167,7 +167,8 @@ def _one(y0, free_speed, scale_tau, t_bound, t_eval, rtol, atol, max_step, inv_t
     d1 = _rms(f / sc)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, interval)
-    map_rhs_into(y + h0 * f, *args, K, 8)
+    map_rhs_into(y + h0 * f, free_speed, inv_tau_nu, inv_inertia, pa, pb, geom, cre, cim, scale_tau, tau, zr, zi,
+                 K, 8)
     nfev += 1
     d2 = _rms((K[8] - f) / sc) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
@@ -207,13 +208,15 @@ def _one(y0, free_speed, scale_tau, t_bound, t_eval, rtol, atol, max_step, inv_t
                     for j in range(s):
                         acc += K[j, i] * A[s, j]
                     ys[i] = y[i] + acc * h
-                map_rhs_into(ys, *args, K, s)
+                map_rhs_into(ys, free_speed, inv_tau_nu, inv_inertia, pa, pb, geom, cre, cim, scale_tau, tau, zr,
+                             zi, K, s)
             for i in range(n):
                 acc = 0.0
                 for j in range(6):
                     acc += K[j, i] * B[j]
                 y_new[i] = y[i] + h * acc
-            map_rhs_into(y_new, *args, K, 6)
+            map_rhs_into(y_new, free_speed, inv_tau_nu, inv_inertia, pa, pb, geom, cre, cim, scale_tau, tau, zr,
+                         zi, K, 6)
             nfev += 6
             s2 = 0.0
             for i in range(n):

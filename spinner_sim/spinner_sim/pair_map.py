@@ -13,7 +13,7 @@ per harmonic), so the interpolant converges exponentially in K. K is raised unti
 measured against the sampled evaluation on the half-step-shifted grid (between all samples,
 where it is largest) is at most ``rel_tol`` x max|tau|. Measured choice: along one angle a
 periodic cubic spline needs 257 samples per period for 2e-8 of max|tau|, the Fourier series 13;
-one evaluation costs (K + 1)(2K + 1) complex products per torque (about 0.2 us at K = 10,
+one evaluation costs (K + 1)(2K + 1) complex products per torque (about 0.4 us for both at K = 8,
 against about 6 us for the direct sum over 24 x 24 point pairs).
 """
 

@@ -3,6 +3,7 @@
 import csv
 import math
 
+import distributed
 import numpy as np
 import pytest
 from spinner_sim.params import SimParams
@@ -63,7 +64,6 @@ def _square(x):
 
 
 def test_dask_cluster_gives_the_same_results_as_local_processes():
-    distributed = pytest.importorskip("distributed")
     tasks = list(range(6))
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c:
         with distributed.Client(c) as client:
@@ -73,7 +73,6 @@ def test_dask_cluster_gives_the_same_results_as_local_processes():
 
 
 def test_dask_sweep_matches_the_local_sweep():
-    distributed = pytest.importorskip("distributed")
     kwargs = {"n_initial": 2, "revolutions": 2.0, "progress": False}
     local = atlas.mean_phase_sweep(BASE, [8.0], workers=1, **kwargs)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c:
@@ -81,6 +80,8 @@ def test_dask_sweep_matches_the_local_sweep():
     assert on_dask == local
 
 
-def test_bad_worker_count_is_refused():
+def test_bad_worker_count_and_progress_sizes_are_refused():
     with pytest.raises(ValueError, match="workers"):
         run_tasks(_square, [1], workers=0)
+    with pytest.raises(ValueError, match="sizes"):
+        run_tasks(_square, [1, 2], sizes=[3])

@@ -48,6 +48,17 @@ def test_mapped_torques_match_the_direct_sum_within_its_own_table_error(d_over_l
     assert np.abs(mapped.torques(theta) - ref).max() < 5e-9 * scale
 
 
+def test_maps_of_identical_bodies_keep_the_exchange_symmetry_to_rounding():
+    """At phi = pi/3 a half turn swaps the two spinners: tau_1 = tau_2 exactly, as the direct sums keep it."""
+    p = pair_params(BASE, 7.4 * LAM)
+    theta = np.array([[t, t + math.pi / 3] for t in np.linspace(-40.0, 40.0, 9)])
+    for model in (SpinnerModel(p), SpinnerModel(p, torques="map")):
+        tau = model.torques(theta)
+        assert np.abs(tau[:, 0] - tau[:, 1]).max() < 1e-13 * np.abs(tau).max()  # theta + pi/3 rounds at ~1e-14
+    mixed = SpinnerModel(SimParams(spinners=MIXED[:2]), torques="map")  # opposite chiralities: no such symmetry
+    assert mixed.maps.maps[0].rel_error <= 1e-9
+
+
 def test_a_tighter_target_takes_more_harmonics_and_an_unreachable_one_is_refused():
     model = SpinnerModel(pair_params(BASE, 6.0 * LAM))
     sample = model._pair_sampler(0)

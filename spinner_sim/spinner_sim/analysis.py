@@ -2,8 +2,8 @@
 
 Units: mm, s, rad; torques normalised by tau_p = I Omega_n / tau_nu. Phase
 conventions (trailing mean over one revolution, folding into [0, pi/3], the
-classification) live in ``spinner_common.phase``, shared with the session
-analyser. The sweeps over many runs (Fig. 5b, 6h and their atlases) are in :mod:`.atlas`.
+classification) live in ``spinner_common.phase``, shared with the lab's analysis
+of recordings. The sweeps over many runs (Fig. 5b, 6h and their atlases) are in :mod:`.atlas`.
 """
 
 from __future__ import annotations
@@ -16,16 +16,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from spinner_common.phase import PhaseClass, classify, smooth_one_revolution
+from spinner_common.phase import EXPERIMENT_FRAME_RATE_HZ, PhaseClass, classify, smooth_one_revolution
 
 from .dynamics import SimResult, SpinnerModel, point_source_force
 from .geometry import pair_centres_mm, point_mass_g
 from .params import SimParams, Spinner
 from .wave_force import NEWTON_PER_G_MM_S2
 
-FPS = 3.0  # the experiment's frame rate; analyses sample the model at it
-
-
+FPS = EXPERIMENT_FRAME_RATE_HZ  # analyses sample the model at the experiment's frame rate
 
 
 def force_profile_n(params: SimParams, r_mm: np.ndarray) -> np.ndarray:

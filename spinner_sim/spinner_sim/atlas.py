@@ -31,10 +31,9 @@ import numpy as np
 from spinner_common.phase import fold_phase
 
 from .analysis import classify_result, pair_params, phase_series, pyplot, wavelength_mm
-from .dynamics import FINE_TABLE_REL_TOL, TORQUE_METHODS, SimResult, SpinnerModel, force_envelope
+from .dynamics import FINE_TABLE_REL_TOL, SimResult, SpinnerModel, force_envelope
 from .geometry import max_radius_mm
-from .pair_map import DEFAULT_MAP_REL_TOL
-from .params import Drive, SimParams
+from .params import DEFAULT_MAP_REL_TOL, TORQUE_METHODS, Drive, SimParams
 from .sweep import default_workers, run_tasks
 from .wave_force import NEWTON_PER_G_MM_S2
 
@@ -89,7 +88,7 @@ def _group_task(task: dict[str, Any]) -> list[dict[str, Any]]:
     params = [_run_params(task, run) for run in task["runs"]]
     if task["method_torques"] == "map":
         first = params[0]
-        model = SpinnerModel(first.replace(drive=Drive(first.drive.f_hz, 1.0)), r_range_mm=task["r_range_mm"],
+        model = SpinnerModel(first.replace(drive=Drive(first.drive.frequency_hz, 1.0)), r_range_mm=task["r_range_mm"],
                              torques="map", map_rel_tol=task["map_rel_tol"])
         results = model.simulate_ensemble(params)
     else:
@@ -121,7 +120,7 @@ def _sweep(
         raise ValueError(f"revolutions must be > 0, got {revolutions!r}")
     if not (math.isfinite(map_rel_tol) and map_rel_tol > 0.0):
         raise ValueError(f"map_rel_tol must be > 0, got {map_rel_tol!r}")
-    freqs = _axis(frequency_hz, base.drive.f_hz, "frequency_hz")
+    freqs = _axis(frequency_hz, base.drive.frequency_hz, "frequency_hz")
     gammas = _axis(gamma_g, base.drive.gamma_g, "gamma_g")
     dls = _axis(d_over_lambda, 1.0, "d_over_lambda")
     xs = _axis(x_values, 0.0, "the second axis")

@@ -37,13 +37,12 @@ from scipy.spatial import cKDTree
 from . import fast_torques
 from .fast_map import STATUS_FINISHED, integrate_rk45, map_rhs, map_torques
 from .geometry import N_POINTS, max_radius_mm, point_mass_g, skeleton_mm
-from .pair_map import DEFAULT_MAP_REL_TOL, PairMap, PairMapSet, build_pair_map
-from .params import Drive, Fluid, SimParams
+from .pair_map import PairMap, PairMapSet, build_pair_map
+from .params import DEFAULT_MAP_REL_TOL, TORQUE_METHODS, Drive, Fluid, SimParams
 from .wave_force import DEFAULT_TABLE_REL_TOL
 
 MIN_TABLE_R_MM = 0.5  # smallest r the kernel is asked to tabulate
 FINE_TABLE_REL_TOL = 1e-10  # force table behind the torque maps' samples and the sweeps' direct reference
-TORQUE_METHODS = ("direct", "map")
 _CHUNK_POINT_PAIRS = 1 << 20  # point pairs per vectorised block (about 8 MB per float array)
 
 
@@ -53,7 +52,7 @@ def point_source_force(fluid: Fluid, drive: Drive, alpha: float, point_mass: flo
     from .wave_force import PointSourceForce
 
     return PointSourceForce(
-        f_hz=drive.f_hz,
+        f_hz=drive.frequency_hz,
         gamma_g=drive.gamma_g,
         rho_g_mm3=fluid.rho_g_mm3,
         sigma_g_s2=fluid.sigma_g_s2,
@@ -72,7 +71,7 @@ def force_table(fluid: Fluid, drive: Drive, alpha: float, point_mass: float, r_m
     per frequency and range at gamma = 1 g and scaled: following the shaker's
     acceleration costs no rebuild.
     """
-    unit = _unit_force_table(fluid, drive.f_hz, alpha, point_mass, r_min_mm, r_max_mm, rel_tol)
+    unit = _unit_force_table(fluid, drive.frequency_hz, alpha, point_mass, r_min_mm, r_max_mm, rel_tol)
     return unit.scaled(drive.gamma_g**2)
 
 
@@ -464,7 +463,7 @@ def _geometry_key(p: SimParams) -> SimParams:
     """``p`` with what an ensemble may vary set to fixed values (free speeds, initial state, acceleration)."""
     spinners = tuple(dataclasses.replace(s, free_speed_rad_s=0.0, theta0_rad=0.0, omega0_rad_s=None)
                      for s in p.spinners)
-    return p.replace(spinners=spinners, drive=Drive(p.drive.f_hz, 1.0))
+    return p.replace(spinners=spinners, drive=Drive(p.drive.frequency_hz, 1.0))
 
 
 def simulate(params: SimParams, force: str = "table") -> SimResult:

@@ -28,9 +28,9 @@ import numpy as np
 from scipy import fft
 
 from .fast_map import pair_many
+from .params import DEFAULT_MAP_REL_TOL
 
 PERIOD_RAD = 2.0 * math.pi / 3.0  # the spinners' three-fold symmetry
-DEFAULT_MAP_REL_TOL = 1e-9  # measured map error <= this x max|tau| (the direct sum's own table error is ~2e-8)
 FIRST_HARMONIC = 6  # first K tried
 HARMONIC_STEP = 2
 MAX_HARMONIC = 30

@@ -57,7 +57,7 @@ def test_frequency_and_gamma_axes_and_the_new_columns():
     assert all(r["mode"] == "drift" for r in no_drive if r["delta_omega_rad_s"] != 0.0)  # no waves, no coupling
     coupled = [r for r in rows if r["gamma_g"] == 1.6 and r["delta_omega_rad_s"] == 0.0]
     assert all(r["locked"] for r in coupled)
-    with pytest.raises(ValueError, match="f_hz"):
+    with pytest.raises(ValueError, match="frequency_hz"):
         atlas.locking_band(BASE, [7.0], [0.0], frequency_hz=[-70.0], workers=1, progress=False)
     with pytest.raises(ValueError, match="method_torques"):
         atlas.locking_band(BASE, [7.0], [0.0], method_torques="fast", workers=1, progress=False)

@@ -9,7 +9,7 @@ from spinner_common.params import ParamSpec
 from spinner_common.shared_params import FREQUENCY_HZ, GAMMA_G, PX_PER_MM
 
 from .outlines import DESIGNS
-from .params import Drive, SimParams, Spinner
+from .params import TORQUE_METHODS, Drive, SimParams, Spinner
 
 PARAMS = [
     ParamSpec("output_mode", "camera", "camera: render frames for the tracker; model: publish spinners/state",
@@ -45,6 +45,8 @@ PARAMS = [
     ParamSpec("publish_raw", True, "publish camera/image_raw"),
     ParamSpec("seed", 1, "seed of the rendered noise and jitter", 0, 2**31 - 1),
     ParamSpec("frame_id", "camera", "frame_id of images, camera_info and states"),
+    ParamSpec("method_torques", "direct", "wave torques: direct (point-pair sums) or map (periodic map per pair)",
+              choices=TORQUE_METHODS),
 ]
 
 LIVE_PARAMS = ("real_time_factor", "follow_shaker", "frequency_hz", "gamma_g", "noise_dn")

@@ -55,7 +55,8 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("spinner_sim")
         self.v = declare_parameters(self, PARAMS)
-        self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]))
+        self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]),
+                          self.v["method_torques"])
         self.camera_mode = self.v["output_mode"] == "camera"
         if self.camera_mode:
             self.camera = CameraModel(width_px=self.v["width_px"], height_px=self.v["height_px"],

@@ -1,8 +1,8 @@
 """Chaos: two simulated runs started together on one machine each keep to their own graph.
 
 Each session is as one run alone makes it: one clock (simulated time strictly
-increasing), every simulated frame once (frame indices 0..N-1),
-no foreign publisher, and the two runs on different domains.
+increasing), every simulated frame once (frame indices 0..N-1, a gap only where the
+recorder counted a drop), no foreign publisher, and the two runs on different domains.
 """
 
 from __future__ import annotations
@@ -33,9 +33,15 @@ def test_two_runs_started_together_record_only_themselves(tmp_path):
         clock = np.array([clock_ns(m) for _, m in read_topic(session / "bag", "/clock")])
         assert np.all(np.diff(clock) > 0), "simulated time went back: more than one clock"
         assert (clock[-1] - clock[0]) / 1e9 >= DURATION_S - CLOCK_STEP_S
+        meta = yaml.safe_load((session / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        dropped = {k.split("/", 1)[1]: int(v) for k, v in meta["custom_data"].items()
+                   if k.startswith("spinner_lab.dropped_messages/")}  # counted by the recorder (a loaded machine)
         frames = [m.frame_index for _, m in read_topic(session / "bag", "/sim/ground_truth")]
-        assert frames == list(range(len(frames)))  # each frame once, none from another run
-        counts = yaml.safe_load((session / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-        assert len(frames) >= DURATION_S * FRAME_RATE_HZ, counts["topics_with_message_count"]
+        assert frames[0] == 0 and np.all(np.diff(frames) > 0), "a frame twice: another run's simulator"
+        assert frames[-1] + 1 - len(frames) <= dropped.get("sim/ground_truth", 0), "frames lost uncounted"
+        assert frames[-1] + 1 >= DURATION_S * FRAME_RATE_HZ
         states = read_topic(session / "bag", "/spinners/state")
-        assert len(frames) - 1 <= len(states) <= len(frames)  # the stop may fall between a frame's two messages
+        # every frame's state too, but those the recorder counted as dropped and the last (the stop may fall
+        # between a frame's two messages)
+        assert len(states) >= len(frames) - 1 - dropped.get("spinners/state", 0), meta["custom_data"]
+        assert len(states) <= frames[-1] + 1

@@ -26,6 +26,7 @@ setup(
         ],
         "spinner_lab.verbs": [
             "shaker = shaker_bridge.cli:ShakerVerb",
+            "commission = shaker_bridge.commission_cli:CommissionVerb",
         ],
     },
 )

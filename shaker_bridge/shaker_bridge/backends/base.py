@@ -134,6 +134,11 @@ class ShakerBackend(ABC):
         """Release the hardware (default: stop)."""
         self.stop()
 
+    def device_info(self) -> dict[str, object]:
+        """What identifies the device behind this backend (backend name, product, serial, ...) and
+        ``simulated``: True unless it is real hardware."""
+        return {"backend": type(self).__name__, "simulated": True}
+
     def __enter__(self) -> ShakerBackend:
         self.start()
         return self

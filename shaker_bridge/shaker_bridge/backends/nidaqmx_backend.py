@@ -44,11 +44,12 @@ def _import_nidaqmx() -> types.SimpleNamespace:
         import nidaqmx.errors
         import nidaqmx.stream_readers
         import nidaqmx.stream_writers
+        import nidaqmx.system
     except ImportError as exc:
         raise DaqUnavailableError(f"the nidaqmx Python package is not installed ({exc}); pip install nidaqmx") from exc
     return types.SimpleNamespace(
         Task=nidaqmx.Task, constants=nidaqmx.constants, errors=nidaqmx.errors,
-        stream_readers=nidaqmx.stream_readers, stream_writers=nidaqmx.stream_writers,
+        stream_readers=nidaqmx.stream_readers, stream_writers=nidaqmx.stream_writers, system=nidaqmx.system,
     )
 
 
@@ -191,6 +192,15 @@ class NidaqmxBackend(ShakerBackend):
             except self._ni.errors.Error:
                 pass
         self._running = False
+
+    def device_info(self) -> dict[str, object]:
+        """Backend ``nidaqmx``, device name, NI product type, serial number (hex) and NI's is_simulated flag."""
+        dev = self._ni.system.Device(self.device)
+        try:
+            return {"backend": "nidaqmx", "device": self.device, "product_type": dev.product_type,
+                    "serial_num": f"0x{dev.serial_num:08X}", "simulated": bool(dev.is_simulated)}
+        except self._ni.errors.Error as exc:
+            raise BackendError(f"reading the identity of DAQ device {self.device!r} failed: {exc}") from exc
 
     def close(self) -> None:
         """Stop and release both tasks."""

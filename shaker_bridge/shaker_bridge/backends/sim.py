@@ -160,6 +160,10 @@ class SimBackend(ShakerBackend):
 
         return SensorCalibration(self.true_sensitivity_v_per_g, self.plant.sensor_sign)
 
+    def device_info(self) -> dict[str, object]:
+        """The simulated plant: backend ``sim``, its seed, simulated."""
+        return {"backend": "sim", "seed": self.seed, "simulated": True}
+
     def inject(self, name: str, at_s: float, **params: float) -> None:
         """Schedule hook ``name`` (see :data:`SIM_HOOKS`) at sample-clock time ``at_s``."""
         if name not in SIM_HOOKS:
@@ -219,6 +223,25 @@ class SimBackend(ShakerBackend):
         ranges = tuple(float(self._active_range(c, t1)) for c in range(2))
         opens = tuple(bool(self._active(("accel_open",), t1, c)) for c in range(2))
         return AcquiredBlock(self._blocks_read * n - n, samples, ranges, opens, truth)
+
+    def plant_response(self, t_s: np.ndarray, drive_v: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """The sensors' voltages (2, n) and the truth for drive ``drive_v`` (V) played at times ``t_s`` (s).
+
+        The plant alone, without this backend's queue and its stall and error hooks: for a
+        DAQ emulator that keeps its own buffers. Successive calls must be contiguous in time.
+        """
+        return self._simulate(np.asarray(t_s, float), np.asarray(drive_v, float))
+
+    def true_drive_per_g(self, f_hz: float, t_s: float = 0.0, drive_v: float = 0.3) -> float:
+        """The plant's true drive per g (V/g) at f_hz for a sine of amplitude drive_v at time t_s.
+
+        From the plant's transfer function, gain drift and gain hooks at t_s, and the cubic
+        term's share of the fundamental (sim ground truth, for checking a commissioning sweep).
+        """
+        w = 2 * np.pi * f_hz / self.sample_rate_hz
+        h = abs(signal.sosfreqz(self._sos, worN=[w])[1][0])
+        x_v = drive_v * float(self._gain_factor(np.array([t_s]))[0])
+        return drive_v / (h * x_v * (1 + 0.75 * self.plant.h3_per_v2 * x_v**2))
 
     # -- plant -------------------------------------------------------------------------
     def _active(self, names: tuple[str, ...], t: np.ndarray | float, channel: int | None = None):

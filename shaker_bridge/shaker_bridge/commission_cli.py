@@ -23,8 +23,13 @@ from spinner_common.verbs import CliError, Verb
 from shaker_bridge.backends import DaqUnavailableError, make_backend
 from shaker_bridge.backends.base import BackendError
 from shaker_bridge.cli import parse_calibration
-from shaker_bridge.commissioning import CommissioningAborted, CommissionPoint, CommissionResult, CommissionSettings, \
-    commission
+from shaker_bridge.commissioning import (
+    CommissioningAborted,
+    CommissionPoint,
+    CommissionResult,
+    CommissionSettings,
+    commission,
+)
 from shaker_bridge.commissioning_file import write_commissioning
 from shaker_bridge.config import calibration_from_signed
 from shaker_bridge.safety import DEFAULT_TABLE, FaradayTable, SafetyCeiling

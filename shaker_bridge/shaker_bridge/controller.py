@@ -68,7 +68,8 @@ class ControllerConfig:
     gain_exponent: kappa of the multiplicative integral update (0 < kappa <= 1).
     max_correction_step: rate limit of c per update (fraction).
     ramp_g_s: default set-point ramp rate; final_fraction of the target at slow_factor x it.
-    stop_s: normal stop ramp; abort_s: abort taper (raised cosine) to zero.
+    stop_s: normal stop ramp; operator_stop_s: the quick stop of an operator (shaker/stop, spinner-lab
+    stop), which starts with the next block written; abort_s: abort taper (raised cosine) to zero.
     hold_tolerance / hold_exit_tolerance: enter HOLDING within, leave beyond (fractions).
     hold_updates: consecutive updates within tolerance before HOLDING.
     freq_change_half_s: time to drop to half amplitude before a frequency switch.
@@ -90,6 +91,7 @@ class ControllerConfig:
     final_fraction: float = 0.02
     slow_factor: float = 0.1
     stop_s: float = 2.0
+    operator_stop_s: float = 0.03
     abort_s: float = 0.02
     hold_tolerance: float = 0.002
     hold_exit_tolerance: float = 0.01
@@ -107,11 +109,12 @@ class ControllerConfig:
             raise ValueError(f"gain_exponent must be in (0, 1], got {self.gain_exponent!r}")
         if not self.max_correction_step > 0:
             raise ValueError(f"max_correction_step must be > 0, got {self.max_correction_step!r}")
-        for name in ("ramp_g_s", "stop_s", "abort_s", "freq_change_half_s", "min_window_s"):
+        for name in ("ramp_g_s", "stop_s", "operator_stop_s", "abort_s", "freq_change_half_s", "min_window_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        if not self.abort_s <= 0.2:
-            raise ValueError(f"abort_s must be <= 0.2 s, got {self.abort_s!r}")
+        for name in ("abort_s", "operator_stop_s"):
+            if not getattr(self, name) <= 0.2:
+                raise ValueError(f"{name} must be <= 0.2 s, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -210,6 +213,7 @@ class ShakerController:
         self._in_tol = 0
         self._stop_from_v = 0.0
         self._stop_t_s = 0.0
+        self._stop_over_s = config.stop_s
         self._next_amp_v = 0.0
         self._next_transition: int | None = None
         self._last_heartbeat_s = 0.0
@@ -271,13 +275,22 @@ class ShakerController:
         self._in_tol = 0
         return True, "accepted"
 
-    def stop(self) -> tuple[bool, str]:
-        """Normal stop: ramp the drive to zero over stop_s, then IDLE."""
-        if self.state in (ShakerState.RAMPING, ShakerState.HOLDING):
+    def stop(self, within_s: float | None = None) -> tuple[bool, str]:
+        """Ramp the drive to zero, then IDLE: over stop_s (normal stop), or over ``within_s`` starting with
+        the very next block written (an operator's quick stop; a stop in progress may be made quicker)."""
+        if within_s is not None and not (math.isfinite(within_s) and within_s > 0):
+            return False, f"within_s must be > 0, got {within_s!r}"
+        quicker = self.state is ShakerState.STOPPING and within_s is not None and within_s < self._stop_over_s
+        if self.state in (ShakerState.RAMPING, ShakerState.HOLDING) or quicker:
             self.state = ShakerState.STOPPING
             self._stop_from_v = self._synth.amplitude_v
             self._stop_t_s = self.t_s
+            self._stop_over_s = self.config.stop_s if within_s is None else float(within_s)
             self._pending = None
+            if within_s is not None:  # replace the block already planned at the old amplitude
+                frac = max(0.0, 1.0 - self.dt_s / within_s)
+                self._next_amp_v = self._stop_from_v * frac
+                self._next_transition = None if frac > 0 else max(1, round(within_s * self.fs))
             return True, "stopping"
         return True, f"nothing to stop ({self.state.value})"
 
@@ -457,7 +470,7 @@ class ShakerController:
             self._next_amp_v = 0.0
             return False
         if self.state is ShakerState.STOPPING:
-            frac = max(0.0, 1.0 - (t_s + self.dt_s - self._stop_t_s) / cfg.stop_s)
+            frac = max(0.0, 1.0 - (t_s + self.dt_s - self._stop_t_s) / self._stop_over_s)
             self._next_amp_v = self._stop_from_v * frac
             self._ramp.value_g = self._next_amp_v / (d_per_g * self.correction)
             if self._synth.amplitude_v == 0.0 and frac == 0.0:

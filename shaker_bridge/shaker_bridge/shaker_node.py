@@ -3,7 +3,8 @@
 Publishes ``shaker/state`` (ShakerState, every control update: 20 Hz with the
 default 0.05 s blocks), ``shaker/accel`` (AccelBlock, raw calibrated samples in
 0.1 s batches) and ``diagnostics`` (1 Hz); services ``shaker/set_drive``
-(SetDrive, validated: refused with the reason), ``shaker/stop`` and
+(SetDrive, validated: refused with the reason), ``shaker/stop`` (the drive
+ramps to zero over ``operator_stop_s``, from the next block written) and
 ``shaker/reset_fault`` (std_srvs/Trigger); subscribes ``shaker/heartbeat``
 (std_msgs/Empty): with ``heartbeat_timeout_s`` > 0 the drive is cut when neither a
 heartbeat nor a command arrives in time (loss of the ROS side).
@@ -74,6 +75,8 @@ PARAMS = [
               0.0, 3600.0),
     ParamSpec("block_s", 0.05, "control block length, s (one update per block)", 0.01, 1.0),
     ParamSpec("sample_rate_hz", 10000.0, "DAQ sample rate, Hz", 1000.0, 200000.0),
+    ParamSpec("latency_blocks", 1, "drive blocks queued ahead of the input (hardware: margin against underflow, "
+              "but a stop waits for them)", 0, 8),
     ParamSpec("accel_batch_s", 0.1, "length of each shaker/accel message, s", 0.01, 2.0),
     ParamSpec("seed", 0, "seed of the simulated plant", 0, 2**31 - 1),
     ParamSpec("device", "Dev1", "NI-DAQmx device name (nidaqmx backend)"),
@@ -105,7 +108,8 @@ class ShakerNode(Node):
     def __init__(self) -> None:
         super().__init__("shaker_bridge")
         v = self.v = declare_parameters(self, PARAMS)
-        kwargs: dict[str, Any] = {"block_s": v["block_s"], "sample_rate_hz": v["sample_rate_hz"]}
+        kwargs: dict[str, Any] = {"block_s": v["block_s"], "sample_rate_hz": v["sample_rate_hz"],
+                                  "latency_blocks": v["latency_blocks"]}
         if v["backend"] == "sim":
             kwargs["seed"] = v["seed"]
         elif v["backend"] == "nidaqmx":
@@ -173,7 +177,7 @@ class ShakerNode(Node):
 
     def on_stop(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         with self._lock:
-            resp.success, resp.message = self.controller.stop()
+            resp.success, resp.message = self.controller.stop(within_s=self.controller.config.operator_stop_s)
         return resp
 
     def on_reset_fault(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
@@ -190,6 +194,8 @@ class ShakerNode(Node):
             g = self.controller.config.calibration.to_g(blk.samples_v) if blk is not None else None
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.v["frame_id"])
         self.pub_state.publish(state_message(rec, header, self._ceiling_g(rec.frequency_hz), self.v["backend"]))
+        if rec.state is ShakerState.FAULT and (self.last is None or self.last.state is not ShakerState.FAULT):
+            self.get_logger().error(f"FAULT {rec.fault.value} at t={rec.t_s:.3f} s: {rec.fault_reason}")
         self.last, self.updates = rec, self.updates + 1
         if g is not None:
             self._batch_accel(blk.start_sample, g, blk, header, rec.frequency_hz)

@@ -32,6 +32,7 @@ setup(
             "replay = spinner_lab.session_cli:ReplayVerb",
             "info = spinner_lab.session_cli:InfoVerb",
             "recover = spinner_lab.session_cli:RecoverVerb",
+            "stop = spinner_lab.stop_cli:StopVerb",
         ],
     },
 )

@@ -19,11 +19,9 @@ from nidaqmx import _real
 
 _real.load_real_modules()
 
-from nidaqmx import constants, error_codes, errors  # noqa: E402  (the real modules, loaded above)
+from nidaqmx import constants, error_codes, errors, stream_readers, stream_writers, system  # noqa: E402  (the real modules, loaded above)  # noqa: E402, I001
 from nidaqmx.errors import DaqError, DaqReadError, DaqWarning, DaqWriteError  # noqa: E402
 from nidaqmx.task import Task  # noqa: E402
-
-from nidaqmx import stream_readers, stream_writers, system  # noqa: E402, I001
 
 __version__ = "1.7.0+emulated"
 

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 import yaml
+
 from nidaqmx.constants import (
     AOIdleOutputBehavior,
     Coupling,

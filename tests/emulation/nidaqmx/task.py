@@ -8,7 +8,7 @@ type as the real setters do (an enum where the real API takes one).
 from __future__ import annotations
 
 import itertools
-from typing import Any
+from typing import Any, ClassVar
 
 from nidaqmx import emulation
 from nidaqmx.constants import (
@@ -43,7 +43,7 @@ class _Channel:
     """A virtual channel bound to one physical channel of an emulated device."""
 
     __slots__ = ("_props", "_task", "name", "physical_channel", "sensor")
-    _TYPES: dict[str, type] = {}
+    _TYPES: ClassVar[dict[str, type]] = {}
 
     def __init__(self, task: Task, name: str, physical: str, sensor: int | None, props: dict[str, Any]) -> None:
         object.__setattr__(self, "_task", task)
@@ -76,16 +76,18 @@ class AIChannel(_Channel):
     """AI voltage channel with the IEPE-related properties the rig uses."""
 
     __slots__ = ()
-    _TYPES = {"ai_excit_src": ExcitationSource, "ai_excit_voltage_or_current": ExcitationVoltageOrCurrent,
-              "ai_excit_val": float, "ai_coupling": Coupling, "ai_open_chan_detect_enable": bool,
-              "ai_min": float, "ai_max": float}
+    _TYPES: ClassVar[dict[str, type]] = {
+        "ai_excit_src": ExcitationSource, "ai_excit_voltage_or_current": ExcitationVoltageOrCurrent,
+        "ai_excit_val": float, "ai_coupling": Coupling, "ai_open_chan_detect_enable": bool,
+        "ai_min": float, "ai_max": float}
 
 
 class AOChannel(_Channel):
     """AO voltage channel."""
 
     __slots__ = ()
-    _TYPES = {"ao_idle_output_behavior": AOIdleOutputBehavior, "ao_min": float, "ao_max": float}
+    _TYPES: ClassVar[dict[str, type]] = {
+        "ao_idle_output_behavior": AOIdleOutputBehavior, "ao_min": float, "ao_max": float}
 
 
 def _split_physical(physical_channel: str, task: str) -> list[tuple[emulation.EmulatedDevice, str]]:

@@ -91,7 +91,7 @@ class ControllerConfig:
     final_fraction: float = 0.02
     slow_factor: float = 0.1
     stop_s: float = 2.0
-    operator_stop_s: float = 0.03
+    operator_stop_s: float = 0.02
     abort_s: float = 0.02
     hold_tolerance: float = 0.002
     hold_exit_tolerance: float = 0.01

@@ -19,6 +19,8 @@ zero volts. All control logic is in :mod:`shaker_bridge.controller`.
 from __future__ import annotations
 
 import math
+import os
+import queue
 import threading
 from array import array
 from typing import Any
@@ -51,6 +53,9 @@ from .faults import FaultCode
 from .safety import DEFAULT_TABLE
 from .states import ShakerState
 
+OUTBOX_UPDATES = 200
+"""Hardware: updates waiting to be published at most (10 s of 0.05 s blocks); beyond, they are counted, dropped."""
+
 STATE_CODES = {
     ShakerState.IDLE: ShakerStateMsg.STATE_IDLE,
     ShakerState.RAMPING: ShakerStateMsg.STATE_RAMPING,
@@ -75,6 +80,8 @@ PARAMS = [
               0.0, 3600.0),
     ParamSpec("block_s", 0.05, "control block length, s (one update per block)", 0.01, 1.0),
     ParamSpec("sample_rate_hz", 10000.0, "DAQ sample rate, Hz", 1000.0, 200000.0),
+    ParamSpec("nice", -10, "hardware backends: the node's nice value (below 0 needs CAP_SYS_NICE; 0 leaves it): "
+              "a starved DAQ loop underflows and halts the drive", -20, 19),
     ParamSpec("latency_blocks", 1, "drive blocks queued ahead of the input (hardware: margin against underflow, "
               "but a stop waits for them)", 0, 8),
     ParamSpec("accel_batch_s", 0.1, "length of each shaker/accel message, s", 0.01, 2.0),
@@ -139,21 +146,35 @@ class ShakerNode(Node):
         self._accel_start: tuple[int, Header] | None = None
         self.last: StatusRecord | None = None
         self.updates = 0
-        self.controller.start()
         if v["autostart"] and v["gamma_g"] > 0:
             ok, reason = self.controller.set_drive(v["frequency_hz"], v["gamma_g"], v["ramp_g_s"])
             if not ok:
                 raise ValueError(f"start-up set point refused: {reason}")
         self._stop = threading.Event()
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.get_logger().info(f"backend {v['backend']}, ceiling at {v['frequency_hz']} Hz: "
+                               f"{self._ceiling_g(v['frequency_hz']):.3f} g")
+        if v["backend"] != "sim":
+            self._raise_priority(v["nice"])
+            self._outbox: queue.Queue = queue.Queue(maxsize=OUTBOX_UPDATES)
+            self.unpublished = 0
+        self.controller.start()  # last: on hardware the DAQ's clock runs from here and the loop must keep up
         if v["backend"] == "sim":
             self._clock_start_ns: int | None = None
             self.create_timer(v["block_s"], self._sim_tick)
         else:
-            self._thread = threading.Thread(target=self._hardware_loop, daemon=True)
-            self._thread.start()
-        self.create_timer(1.0, self.publish_diagnostics)
-        self.get_logger().info(f"backend {v['backend']}, ceiling at {v['frequency_hz']} Hz: "
-                               f"{self._ceiling_g(v['frequency_hz']):.3f} g")
+            for loop in (self._hardware_loop, self._publish_loop):
+                threading.Thread(target=loop, daemon=True).start()
+
+    def _raise_priority(self, nice: int) -> None:
+        """Set the process's nice value (for the DAQ-paced loop); a refusal is logged, not fatal."""
+        if nice == 0:
+            return
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, nice)
+        except OSError as exc:
+            self.get_logger().warn(f"could not set nice {nice} ({exc.strerror}): the DAQ loop may be starved and "
+                                   "underflow on a busy machine")
 
     # --- commands --------------------------------------------------------------------------
     def on_set_drive(self, req: SetDrive.Request, resp: SetDrive.Response) -> SetDrive.Response:
@@ -191,7 +212,11 @@ class ShakerNode(Node):
         with self._lock:
             rec = self.controller.step()
             blk = self.controller.last_block
-            g = self.controller.config.calibration.to_g(blk.samples_v) if blk is not None else None
+        self._publish(rec, blk)
+
+    def _publish(self, rec: StatusRecord, blk) -> None:
+        """Publish one update's state and batch its raw samples."""
+        g = self.controller.config.calibration.to_g(blk.samples_v) if blk is not None else None
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.v["frame_id"])
         self.pub_state.publish(state_message(rec, header, self._ceiling_g(rec.frequency_hz), self.v["backend"]))
         if rec.state is ShakerState.FAULT and (self.last is None or self.last.state is not ShakerState.FAULT):
@@ -233,8 +258,24 @@ class ShakerNode(Node):
         self._accel, self._drive, self._accel_start = [], [], None
 
     def _hardware_loop(self) -> None:
+        """Step the DAQ as fast as its sample clock delivers blocks; another thread publishes, so that a slow
+        DDS write never delays the next drive block (an underflow would halt the output)."""
         while not self._stop.is_set():
-            self.step()
+            with self._lock:
+                rec = self.controller.step()
+                blk = self.controller.last_block
+            try:
+                self._outbox.put_nowait((rec, blk))
+            except queue.Full:
+                self.unpublished += 1
+
+    def _publish_loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                rec, blk = self._outbox.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            self._publish(rec, blk)
 
     def publish_diagnostics(self) -> None:
         rec = self.last
@@ -248,7 +289,8 @@ class ShakerNode(Node):
             level, text = DIAG_OK, rec.state.value
         values = {"state": rec.state.value, "frequency_hz": rec.frequency_hz, "gamma_set_g": rec.gamma_set_g,
                   "gamma_meas_g": rec.gamma_meas_g, "drive_v": rec.drive_v, "rocking": rec.rocking,
-                  "updates": self.updates, "backend": self.v["backend"]}
+                  "updates": self.updates, "backend": self.v["backend"],
+                  "unpublished_updates": getattr(self, "unpublished", 0)}
         arr = DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()))
         arr.status.append(diagnostic_status(f"{self.get_name()}: shaker", self.v["backend"], level, text, values))
         self.pub_diag.publish(arr)

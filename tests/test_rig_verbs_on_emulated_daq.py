@@ -1,0 +1,112 @@
+"""``spinner-lab commission`` and ``spinner-lab stop`` as a lab member runs them, each a process of its own,
+against the emulated NI DAQ (the project's real nidaqmx backend; the plant's physics behind it)."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import yaml
+from emulated_daq import EMULATION_DIR, emulator_env
+from probe import Probe
+from rosproc import start_node, stop
+from shaker_bridge.backends.sim import SimBackend, SimPlant
+from shaker_bridge.drive_map import DEFAULT_SIM_MAP
+
+from spinner_interfaces.msg import ShakerState
+
+pytestmark = pytest.mark.integration
+
+F_HZ = "40,70,100,130,160"
+
+
+def _plant(seed: int) -> SimBackend:
+    """The emulated device's plant, rebuilt here for its ground truth (same seed, rate and ADC)."""
+    return SimBackend(sample_rate_hz=10_000.0, block_s=32 / 10_000.0, latency_blocks=0, ai_range_v=100.0, seed=seed,
+                      plant=SimPlant(adc_bits=24))
+
+
+def _read_log(directory):
+    import sys
+
+    sys.path.insert(0, str(EMULATION_DIR))
+    try:
+        from nidaqmx.emulation import read_output_log  # the emulator's log reader only: the API stays unimported
+
+        return read_output_log(directory)
+    finally:
+        sys.path.remove(str(EMULATION_DIR))
+
+
+def _commission(tmp_path, env, *extra):
+    cert = ",".join(repr(s) for s in _plant(5).true_sensitivity_v_per_g)
+    return subprocess.run(["spinner-lab", "commission", "--backend", "nidaqmx", "--device", "Dev1",
+                           "--calibration-v-per-g", cert, "--sensor-ids", "SN-A,SN-B", "--fluid", "water-glycerol",
+                           "--f-hz", F_HZ, "--out", str(tmp_path / "commissioning"), *extra],
+                          capture_output=True, text=True, env={**os.environ, **env}, timeout=300)
+
+
+def test_commission_recovers_the_emulated_plants_map_and_refuses_a_disconnected_sensor(tmp_path):
+    env = emulator_env(tmp_path / "daq.yaml", {"clock": "on_demand", "seed": 5, "serial_num": 0xC0FFEE,
+                                               "output_log": str(tmp_path / "ao")})
+    done = _commission(tmp_path, env)
+    assert done.returncode == 0, done.stderr
+    path = done.stdout.strip().splitlines()[-1]
+    rec = yaml.safe_load(open(path))
+    assert rec["daq"] == {"backend": "nidaqmx", "device": "Dev1", "product_type": "EMULATED-DSA",
+                          "serial_num": "0x00C0FFEE", "simulated": True}
+    assert rec["accelerometers"]["ids"] == ["SN-A", "SN-B"] and rec["fluid"] == "water-glycerol"
+    plant = _plant(5)
+    err = [p["drive_per_g_v_per_g"] / plant.true_drive_per_g(p["f_hz"], p["t_s"], p["drive_v"]) - 1
+           for p in rec["points"]]
+    assert len(err) == 5 and np.max(np.abs(err)) < 0.005, err
+    assert (tmp_path / "commissioning" / "commissioning.png").stat().st_size > 10_000
+    assert (tmp_path / "commissioning" / "drive_map.csv").exists()
+    log = _read_log(tmp_path / "ao")[-1]
+    assert np.max(np.abs(log["samples_v"][-500:])) == 0.0 and log["idle_v"] == 0.0
+
+    env = emulator_env(tmp_path / "daq.yaml", {"clock": "on_demand", "seed": 5,
+                                               "events": [{"name": "disconnect", "at_s": 0.0, "channel": 1}]})
+    refused = _commission(tmp_path, env, "--out", str(tmp_path / "refused"))
+    assert refused.returncode == 1
+    assert "ACCEL_OPEN" in refused.stderr and "No commissioning file written" in refused.stderr
+    assert not (tmp_path / "refused").exists()
+
+
+def test_spinner_lab_stop_zeroes_the_emulated_daq_output_within_0p2_s(tmp_path):
+    """A holding shaker node on the emulated DAQ (wall-clock sample clock); ``spinner-lab stop`` from another
+    process; the DAQ's output samples show the drive at zero within 0.2 s of the request."""
+    env = emulator_env(tmp_path / "daq.yaml", {"clock": "realtime", "seed": 0, "output_log": str(tmp_path / "ao")})
+    cert = list(SimBackend(seed=0).true_sensitivity_v_per_g)
+    probe = Probe()
+    probe.listen(ShakerState, "shaker/state", 100)
+    node = start_node("shaker_bridge", "shaker_node", "-p", "backend:=nidaqmx", "-p", "device:=Dev1",
+                      "-p", f"calibration_v_per_g:={cert}", "-p", f"drive_map_file:={DEFAULT_SIM_MAP}",
+                      "-p", "autostart:=true", "-p", "gamma_g:=0.5", "-p", "ramp_g_s:=2.0",
+                      "-p", "latency_blocks:=2", env=env)
+    try:
+        assert probe.spin_until(lambda: any(m.state == ShakerState.STATE_HOLDING for m in probe.msgs["shaker/state"]),
+                                60.0), node.stderr.read() if node.poll() is not None else "never held"
+        launched = time.time()
+        done = subprocess.run(["spinner-lab", "stop"], capture_output=True, text=True, timeout=60,
+                              env={**os.environ})
+        assert done.returncode == 0, done.stdout + done.stderr
+        sent = float(re.search(r"at (\d+\.\d+)", done.stdout).group(1))
+        probe.spin_until(lambda: probe.msgs["shaker/state"][-1].state == ShakerState.STATE_IDLE, 10.0)
+        assert probe.msgs["shaker/state"][-1].state == ShakerState.STATE_IDLE
+        assert all(m.fault == "" for m in probe.msgs["shaker/state"])
+    finally:
+        stop(node)
+        probe.close()
+    seg = next(s for s in _read_log(tmp_path / "ao") if s["start_unix_s"] < sent)
+    v, fs = seg["samples_v"], seg["sample_rate_hz"]
+    t = seg["start_unix_s"] + np.arange(len(v)) / fs
+    assert np.max(np.abs(v[(t > sent - 0.2) & (t < sent)])) > 0.3  # driving until the request
+    zero_s = t[np.flatnonzero(np.abs(v) > 1e-6)[-1]] - sent
+    print(f"stop: drive at zero {1000 * zero_s:.0f} ms after the request was sent, "
+          f"{1000 * (sent - launched):.0f} ms after 'spinner-lab stop' was launched (load {os.getloadavg()[0]:.1f})")
+    assert zero_s <= 0.2

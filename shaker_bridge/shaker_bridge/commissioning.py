@@ -64,7 +64,7 @@ class RestLimits:
 
     max_mean_g: float = 0.1
     max_noise_g: float = 0.05
-    min_noise_ratio: float = 0.1
+    min_noise_ratio: float = 0.3
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ def test_sweep_measures_the_plants_drive_per_g_skips_mains_and_ends_at_zero(tmp_
 def test_a_dead_sensor_a_swapped_sensor_or_a_stop_request_ends_the_sweep_at_zero_drive():
     sim = SimBackend(seed=1)
     sim.inject("accel_loss", 0.0, channel=0)
-    with pytest.raises(CommissioningAborted, match="nearly silent|ACCEL_LOSS"):
+    with pytest.raises(CommissioningAborted, match=r"nearly silent|ACCEL_LOSS"):
         _sweep(sim)
     sim = SimBackend(seed=1)
     sim.inject("accel_polarity", 3.0, channel=1)

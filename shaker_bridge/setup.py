@@ -28,6 +28,9 @@ setup(
             "shaker = shaker_bridge.cli:ShakerVerb",
             "commission = shaker_bridge.commission_cli:CommissionVerb",
         ],
+        "spinner_lab.checks": [
+            "daq = shaker_bridge.preflight:checks",
+        ],
         "spinner_lab.shaker_backends": [
             "sim = shaker_bridge.backends.sim:SimBackend",
             "nidaqmx = shaker_bridge.backends.nidaqmx_backend:NidaqmxBackend",

@@ -40,6 +40,7 @@ class Commissioning:
     fluid: Any
     sample_rate_hz: float
     drive_map: DriveMap
+    drive_map_path: Path
 
     def age_days(self, now: datetime | None = None) -> float:
         """Days since the sweep."""
@@ -100,10 +101,11 @@ def load_commissioning(path: str | Path) -> Commissioning:
         date = datetime.fromisoformat(raw["date"])
         sens = tuple(float(s) for s in raw["accelerometers"]["sensitivity_v_per_g"])
         ids = tuple(str(i) for i in raw["accelerometers"].get("ids", ["", ""]))
-        dmap = DriveMap.load(p.parent / raw["drive_map_file"])
+        map_path = (p.parent / raw["drive_map_file"]).resolve()
         return Commissioning(path=p, date=date if date.tzinfo else date.replace(tzinfo=UTC), daq=dict(raw["daq"]),
                              sensitivity_v_per_g=(sens[0], sens[1]), sensor_ids=(ids[0], ids[1]),
-                             fluid=raw.get("fluid"), sample_rate_hz=float(raw["sample_rate_hz"]), drive_map=dmap)
+                             fluid=raw.get("fluid"), sample_rate_hz=float(raw["sample_rate_hz"]),
+                             drive_map=DriveMap.load(map_path), drive_map_path=map_path)
     except (KeyError, TypeError, IndexError) as exc:
         raise ValueError(f"commissioning file {p}: missing or malformed {exc}") from None
     except OSError as exc:

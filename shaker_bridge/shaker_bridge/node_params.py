@@ -25,7 +25,11 @@ PARAMS = [
     ParamSpec("ceiling_g", 3.0, "user ceiling on the acceleration, g (the Faraday margin may be lower)", 0.0, 10.0),
     ParamSpec("margin", 0.85, "fraction of the Faraday threshold the ceiling stays below", 0.1, 1.0),
     ParamSpec("faraday_table_file", "", "CSV of the fluid's Faraday threshold by frequency ('' = shipped)"),
-    ParamSpec("drive_map_file", "", "CSV drive-per-g map from a commissioning sweep ('' = the backend's default)"),
+    ParamSpec("drive_map_file", "", "CSV drive-per-g map from a commissioning sweep ('' = the commissioning "
+              "file's, else the backend's default)"),
+    ParamSpec("commissioning_file", "", "commissioning.yaml of spinner-lab commission: its drive map, and the DAQ "
+              "and sensitivities it fits (checked at start-up); '' = none"),
+    ParamSpec("sensor_ids", ["", ""], "identities of the two accelerometers (recorded; e.g. model and serial)"),
     ParamSpec("calibration_v_per_g", [0.0, 0.0], "signed sensitivities of the two accelerometers, V/g "
               "(zeros: the backend's commissioned values; required on hardware)"),
     ParamSpec("heartbeat_timeout_s", 0.0, "cut the drive when no heartbeat or command for this long, s (0 = off)",

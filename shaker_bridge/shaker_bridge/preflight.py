@@ -8,22 +8,41 @@ DAQ and these sensitivities, is recent enough and covers the run's frequency.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from spinner_common.checks import CheckResult
+from spinner_common.checks import CheckOptions, CheckResult
+from spinner_common.params import ConfigError
 
-from shaker_bridge.backends import DaqUnavailableError, make_backend
+from shaker_bridge.backends import DaqUnavailableError, backend_class, make_backend
 from shaker_bridge.backends.base import BackendError, ShakerBackend
 from shaker_bridge.commissioning import RestLimits
 from shaker_bridge.commissioning_file import commissioning_problems, load_commissioning
 from shaker_bridge.config import calibration_from_signed
+from shaker_bridge.drive_map import DriveMap
 from shaker_bridge.estimator import SensorCalibration
+from shaker_bridge.run_section import shaker_parameters
 
 DAQ_ITEMS = ("DAQ opens", "accelerometer sensitivities", "sensor 0 at rest", "sensor 1 at rest",
              "sensors agree at rest", "commissioning file", "commissioning fits this rig", "commissioning age",
              "drive map covers the run")
+
+
+def checks(run: Mapping[str, Any], options: CheckOptions) -> list[CheckResult]:
+    """The DAQ's items for run description ``run`` (entry point of ``spinner_lab.checks``): its shaker section
+    as the node would read it (a problem there is one FAIL row)."""
+    try:
+        params = shaker_parameters(run)
+    except ConfigError as exc:
+        return [CheckResult("shaker settings", "-", False, "; ".join(exc.problems))]
+    own = {s.name: params[s.name] for s in backend_class(params["backend"]).PARAMS if s.name in params}
+    kwargs = {k: params[k] for k in ("sample_rate_hz", "block_s", "latency_blocks") if k in params}
+    signed = params.get("calibration_v_per_g")
+    return daq_preflight(params["backend"], {**kwargs, **own}, tuple(signed) if signed and any(signed) else None,
+                         params.get("commissioning_file") or None, options.max_age_days,
+                         params.get("frequency_hz"), options.rest_s)
 
 
 def describe_device(info: dict[str, Any]) -> str:
@@ -72,7 +91,7 @@ def daq_preflight(
         return [CheckResult("DAQ opens", backend_name, False, str(exc).splitlines()[0]),
                 *skipped(DAQ_ITEMS[1:5], "the DAQ did not open"), *_commissioning_rows(
                     commissioning, None, calibration_v_per_g, max_age_days, frequency_hz)]
-    rows.append(CheckResult("DAQ opens", describe_device(info), True))
+    rows.append(CheckResult("DAQ opens", describe_device(info), True, device={"role": "daq", **info}))
     signed = calibration_v_per_g
     known = backend.commissioned_calibration() if signed is None else None
     if known is not None:
@@ -90,7 +109,21 @@ def daq_preflight(
             rows += skipped(DAQ_ITEMS[2:5], f"reading the sensors failed: {exc}".splitlines()[0])
         else:
             rows += _rest_rows(g, opened, rest)
+    if commissioning is None and backend.default_drive_map is not None:
+        return rows + _default_map_rows(backend, frequency_hz)
     return rows + _commissioning_rows(commissioning, info, signed, max_age_days, frequency_hz)
+
+
+def _default_map_rows(backend: ShakerBackend, frequency_hz: float | None) -> list[CheckResult]:
+    """A backend with its own drive map (the simulated plant) needs no commissioning file."""
+    m = DriveMap.load(backend.default_drive_map)
+    note = f"none needed: the {type(backend).__name__}'s own drive map"
+    covers = frequency_hz is None or m.covers(frequency_hz)
+    return [CheckResult(DAQ_ITEMS[5], "-", True, note), CheckResult(DAQ_ITEMS[6], "-", True, note),
+            CheckResult(DAQ_ITEMS[7], "-", True, note),
+            CheckResult(DAQ_ITEMS[8], f"{m.f_hz[0]:g}..{m.f_hz[-1]:g} Hz" + (
+                f", run at {frequency_hz:g} Hz" if frequency_hz is not None else ""), covers,
+                "" if covers else "outside the map")]
 
 
 def _rest_rows(g: np.ndarray, opened: bool, rest: RestLimits) -> list[CheckResult]:

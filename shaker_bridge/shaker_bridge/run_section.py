@@ -15,6 +15,7 @@ from typing import Any
 from spinner_common.params import ConfigError, section_values
 
 from shaker_bridge.backends import backend_class
+from shaker_bridge.commissioning_file import commissioning_problems, load_commissioning
 from shaker_bridge.drive_map import DriveMap
 from shaker_bridge.injection import parse_injection
 from shaker_bridge.node_params import PARAMS, node_param_specs
@@ -68,11 +69,26 @@ def shaker_parameters(run: Mapping[str, Any]) -> dict[str, Any]:
     seed = sim.get("seed") if isinstance(sim, Mapping) else None
     if seed_spec is not None and "seed" not in params and isinstance(seed, int) and not seed_spec.check(seed):
         params["seed"] = seed
+    if params.get("commissioning_file") and not problems:
+        problems += _apply_commissioning(params)
     if not problems:
         problems += _setpoint_problems(params, {s.name: s.default for s in specs})
     if problems:
         raise ConfigError(problems)
     return params
+
+
+def _apply_commissioning(params: dict[str, Any]) -> list[str]:
+    """The commissioning file gives the drive map (unless one is named); its sensitivities must be the rig's."""
+    try:
+        c = load_commissioning(params["commissioning_file"])
+    except ValueError as exc:
+        return [f"shaker.commissioning_file: {exc}"]
+    if not params.get("drive_map_file"):
+        params["drive_map_file"] = str(c.drive_map_path)
+    signed = params.get("calibration_v_per_g")
+    return [f"shaker.commissioning_file: {p}" for p in commissioning_problems(
+        c, sensitivity_v_per_g=tuple(signed) if signed and any(signed) else None)]
 
 
 def _setpoint_problems(params: dict[str, Any], defaults: dict[str, Any]) -> list[str]:

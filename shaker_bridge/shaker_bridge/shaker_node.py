@@ -48,6 +48,8 @@ from spinner_interfaces.msg import ShakerState as ShakerStateMsg
 from spinner_interfaces.srv import SetDrive
 
 from .backends import backend_class
+from .backends.base import BackendError
+from .commissioning_file import commissioning_problems, load_commissioning
 from .config import build_config
 from .controller import ShakerController, StatusRecord
 from .faults import FaultCode
@@ -98,9 +100,10 @@ class ShakerNode(Node):
         self.backend = cls(block_s=v["block_s"], sample_rate_hz=v["sample_rate_hz"],
                            latency_blocks=v["latency_blocks"], **own)
         calib = tuple(v["calibration_v_per_g"])
+        drive_map = v["drive_map_file"] or self._commissioned_map(v["commissioning_file"], calib)
         self.controller = ShakerController(self.backend, build_config(
             self.backend, calibration_v_per_g=None if calib == (0.0, 0.0) else calib,
-            drive_map_path=v["drive_map_file"] or None, faraday_table_path=v["faraday_table_file"] or DEFAULT_TABLE,
+            drive_map_path=drive_map, faraday_table_path=v["faraday_table_file"] or DEFAULT_TABLE,
             ceiling_g=v["ceiling_g"], margin=v["margin"], ramp_g_s=v["ramp_g_s"],
             heartbeat_timeout_s=v["heartbeat_timeout_s"] or None))
         for name, at_s, params in injections:
@@ -137,6 +140,22 @@ class ShakerNode(Node):
         else:
             for loop in (self._hardware_loop, self._publish_loop):
                 threading.Thread(target=loop, daemon=True).start()
+
+    def _commissioned_map(self, path: str, calib: tuple[float, float]) -> str | None:
+        """The drive map of commissioning file ``path`` (None without one), which must fit this DAQ and these
+        sensitivities (ValueError: bad configuration)."""
+        if not path:
+            return None
+        try:
+            c = load_commissioning(path)
+            problems = commissioning_problems(c, self.backend.device_info(), None if calib == (0.0, 0.0) else calib)
+        except (ValueError, BackendError) as exc:
+            self.backend.close()
+            raise ValueError(f"commissioning_file: {exc}") from None
+        if problems:
+            self.backend.close()
+            raise ValueError(f"commissioning_file {path} does not fit this rig: {'; '.join(problems)}")
+        return str(c.drive_map_path)
 
     def _raise_priority(self, nice: int) -> None:
         """Set the process's nice value (for the DAQ-paced loop); a refusal is logged, not fatal."""

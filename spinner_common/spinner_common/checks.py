@@ -11,8 +11,10 @@ with one function and one line in its ``setup.py``::
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 CHECKS_GROUP = "spinner_lab.checks"
 
@@ -22,19 +24,24 @@ class CheckOptions:
     """What every check may use: the largest age (days) of calibration files, the directory relative paths
     of the description are resolved against, and how long to listen to sensors at rest (s)."""
 
-    max_age_days: float = 30.0
+    max_age_days: float | None = 30.0
     base_dir: Path = Path()
     rest_s: float = 1.0
 
 
 @dataclass(frozen=True)
 class CheckResult:
-    """One row: the item checked, the value found, whether it is fine, and why not (or a note)."""
+    """One row: the item checked, the value found, whether it is fine, and why not (or a note).
+
+    A row that opened a device carries what identifies it (``device``: its ``role``, e.g.
+    ``daq`` or ``camera``, and ``simulated``: True unless real hardware), for the session.
+    """
 
     item: str
     value: str
     ok: bool
     why: str = ""
+    device: Mapping[str, Any] | None = None
 
 
 def format_table(rows: list[CheckResult]) -> str:

@@ -33,6 +33,7 @@ setup(
             "info = spinner_lab.session_cli:InfoVerb",
             "recover = spinner_lab.session_cli:RecoverVerb",
             "stop = spinner_lab.stop_cli:StopVerb",
+            "check = spinner_lab.check_cli:CheckVerb",
         ],
     },
 )

@@ -11,14 +11,16 @@ generated on the same clock edge as an input sample. Safety settings:
 - AI: IEPE current excitation (internal, 4 mA by default), AC coupling,
   open-channel detection enabled; open channels are reported per block.
 
-What is tested here and what is not: the unit tests run this class against a fake
-``nidaqmx`` module that only records calls, checking the settings above, the
-construction error without NI's driver, and the shared backend conformance checks
-(block shapes, sample indices, drive-limit refusal). NOT tested: anything on real
-hardware -- that the device accepts these settings, the AO-on-AI-clock start
-order, real timing and latency, error codes raised by a real underflow or open
-sensor, the IEPE excitation and the scaling of real accelerometers. Commission on
-the rig before trusting it.
+What is tested here and what is not: the tests run this class unchanged against an
+emulated ``nidaqmx`` (``tests/emulation/nidaqmx``: NI's own constants and error codes,
+tasks, sample clock, buffers with NI's regeneration, underflow and idle behaviour, IEPE
+excitation and coupling, open-channel detection, device identity and removal) whose
+inputs answer the drive through the simulated plant's physics: commissioning, ramps,
+holding, underflow and fault reactions, the operator's stop. NOT tested: anything on
+real hardware -- that a real device accepts these settings, its real timing, latency and
+buffer sizes, the error codes of its real failures, its analog front end (the
+emulator's AC coupling is ideal), real accelerometers. Commission on the rig before
+trusting it.
 """
 
 from __future__ import annotations
@@ -80,7 +82,14 @@ class NidaqmxBackend(ShakerBackend):
         When the nidaqmx package or NI's driver is absent (wraps nidaqmx's DaqNotFoundError).
     """
 
-    PARAMS = (ParamSpec("device", "Dev1", "NI-DAQmx device name"),)
+    PARAMS = (
+        ParamSpec("device", "Dev1", "NI-DAQmx device name"),
+        ParamSpec("ao_channel", "ao0", "NI-DAQmx AO channel driving the power amplifier"),
+        ParamSpec("ai_channels", ["ai0", "ai1"], "NI-DAQmx AI channels of the two accelerometers"),
+        ParamSpec("iepe_current_a", 0.004, "IEPE excitation current, A", 0.0, 0.02),
+        ParamSpec("timeout_s", 1.0, "DAQ read/write timeout, s (a timeout is a DAQ stall)", 0.01, 60.0),
+        ParamSpec("buffer_blocks", 8, "DAQ buffer size in blocks", 2, 1000),
+    )
 
     def __init__(
         self,

@@ -18,9 +18,11 @@ from datetime import datetime
 from pathlib import Path
 
 import yaml
+from spinner_common.checks import CheckOptions, CheckResult, format_table
 from spinner_common.verbs import CliError, Verb
 
 from spinner_lab import __version__
+from spinner_lab.preflight import run_checks, session_devices
 from spinner_lab.run_config import RunConfig, from_dict, load
 from spinner_lab.run_nodes import process_specs, resolve_executables
 from spinner_lab.supervisor import Supervisor
@@ -81,17 +83,22 @@ class ClockWatcher:
             rclpy.try_shutdown()
 
 
-def _write_session_description(session: Path, cfg: RunConfig) -> None:
-    description = {"software_version": __version__, "python": sys.version.split()[0], "run": cfg.to_dict()}
+def _write_session_description(session: Path, cfg: RunConfig, preflight: list[CheckResult]) -> None:
+    description = {"software_version": __version__, "python": sys.version.split()[0], "run": cfg.to_dict(),
+                   **session_devices(cfg, preflight)}
     (session / "run.yaml").write_text(yaml.safe_dump(description, sort_keys=False))
 
 
-def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0) -> int:
-    """Run the whole session; 0 on a complete run, 1 if a node died or it was interrupted."""
+def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0,
+                preflight: list[CheckResult] | None = None) -> int:
+    """Run the whole session; 0 on a complete run, 1 if a node died or it was interrupted.
+
+    ``preflight``: the rows of the checks run before (they name the devices the session records).
+    """
     from tqdm import tqdm
 
     session.mkdir(parents=True, exist_ok=True)
-    _write_session_description(session, cfg)
+    _write_session_description(session, cfg, preflight or [])
     specs = process_specs(cfg, session)
     supervisor = Supervisor(session / "logs")
     stop_reason: list[str] = []
@@ -155,6 +162,8 @@ class RunVerb(Verb):
         parser.add_argument("--out", type=Path, help="session directory (default: runs/<time>_<name>)")
         parser.add_argument("--duration-s", type=float, help="override the run's duration (simulated s in sim mode)")
         parser.add_argument("--no-analysis", action="store_true", help="skip the analysis after the run")
+        parser.add_argument("--max-age-days", type=float, default=30.0,
+                            help="hardware: oldest acceptable commissioning/calibration file (days)")
 
     def main(self, args: argparse.Namespace) -> int:
         try:
@@ -167,7 +176,15 @@ class RunVerb(Verb):
             resolve_executables(cfg)  # a missing executable fails before anything starts
         except (ValueError, FileNotFoundError) as exc:
             raise CliError(str(exc)) from None
-        status = run_session(cfg, session)
+        preflight = []
+        if cfg.mode == "hardware":  # the rig's preflight first (spinner-lab check): nothing starts on a FAIL
+            preflight = run_checks(cfg, CheckOptions(max_age_days=args.max_age_days))
+            print(format_table(preflight), file=sys.stderr)
+            failed = [r.item for r in preflight if not r.ok]
+            if failed:
+                print(f"spinner-lab run: preflight failed ({', '.join(failed)}); nothing started.", file=sys.stderr)
+                return 1
+        status = run_session(cfg, session, preflight=preflight)
         if status == 0 and not args.no_analysis:
             from spinner_lab.analysis.analyze import analyze_session
 

@@ -11,6 +11,11 @@ node declares (``<package>.run_section``):
 - ``spinners``, ``sim``, ``camera``, ``real_time_factor``: :func:`spinner_sim.run_section.sim_parameters`
 - ``tracker``: :func:`spinner_tracker.run_section.tracker_parameters`
 
+The run also owns ``rig`` (the path of a rig description, :mod:`spinner_common.rig`,
+relative to the run description: its ``shaker``, ``camera`` and ``tracker`` sections are
+the base of the run's, and its ``name`` and ``fluid`` are recorded), ``fluid`` and
+``interlocks`` (:mod:`spinner_lab.interlocks`).
+
 An invalid description raises :class:`~spinner_common.params.ConfigError` holding every
 problem found, one line each (key, value and range). A session's ``run.yaml`` (written by
 ``spinner-lab run``) holds the description under ``run``; read it with :func:`spinners_of`.
@@ -27,8 +32,10 @@ from typing import Any
 
 import yaml
 from spinner_common.params import ConfigError, ParamSpec, checked_value
+from spinner_common.rig import apply_rig, fluid_problems
 
 from shaker_bridge import run_section as shaker_section
+from spinner_lab.interlocks import InterlockSpec
 from spinner_sim import run_section as sim_section
 from spinner_tracker import run_section as tracker_section
 
@@ -43,7 +50,10 @@ RUN_PARAMS = (
 """The run's own top-level keys (besides ``record``)."""
 
 NODE_SECTIONS = (*shaker_section.SECTIONS, *sim_section.SECTIONS, *tracker_section.SECTIONS)
-TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", *NODE_SECTIONS)
+RIG_SECTIONS = ("shaker", "camera", "tracker")
+"""The sections a rig description may hold (besides its name and fluid)."""
+RUN_OWNED = ("rig", "fluid", "interlocks")
+TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", *RUN_OWNED, *NODE_SECTIONS)
 
 
 def default_run_path() -> Path:
@@ -73,6 +83,7 @@ class RunConfig:
     duration_s: float = 198.4
     settle_s: float = 0.0
     record: RecordSpec = field(default_factory=RecordSpec)
+    interlocks: InterlockSpec = field(default_factory=InterlockSpec)
     description: dict[str, Any] = field(default_factory=dict)
     shaker_params: dict[str, Any] = field(default_factory=dict)
     sim_params: dict[str, Any] = field(default_factory=dict)
@@ -116,10 +127,17 @@ def _record(raw: Any, problems: list[str]) -> RecordSpec:
     return RecordSpec(topics=topics if topics == "all" else tuple(topics), exclude=tuple(exclude))
 
 
-def from_dict(raw: Any) -> RunConfig:
-    """Validate a parsed run description; ConfigError with every problem found, one line each."""
+def from_dict(raw: Any, base_dir: Path | None = None) -> RunConfig:
+    """Validate a parsed run description; ConfigError with every problem found, one line each.
+
+    A ``rig`` path is read relative to ``base_dir`` (default: the working directory).
+    """
     if not isinstance(raw, Mapping):
         raise ConfigError([f"a run description must be a mapping, got {type(raw).__name__}"])
+    try:
+        raw = apply_rig(raw, base_dir or Path.cwd(), RIG_SECTIONS)
+    except ValueError as exc:
+        raise ConfigError([f"rig: {exc}"]) from None
     problems = [f"{key}: unknown key (known: {', '.join(TOP_LEVEL_KEYS)})" for key in raw if key not in TOP_LEVEL_KEYS]
     own: dict[str, Any] = {}
     for spec in RUN_PARAMS:
@@ -127,7 +145,10 @@ def from_dict(raw: Any) -> RunConfig:
         problems += [problem] if problem else []
         own[spec.name] = spec.default if problem else value
     record = _record(raw.get("record"), problems)
-    description = {k: v for k, v in raw.items() if k in NODE_SECTIONS}
+    interlocks, found = InterlockSpec.from_section(raw.get("interlocks"))
+    problems += found + fluid_problems(raw.get("fluid"))
+    description = {k: v for k, v in raw.items() if k in NODE_SECTIONS or k in RUN_OWNED}
+    description["interlocks"] = interlocks.to_dict()
     try:
         description["spinners"] = sim_section.spinners_of(raw)
     except ConfigError as exc:
@@ -144,7 +165,7 @@ def from_dict(raw: Any) -> RunConfig:
     if problems:
         raise ConfigError(problems)
     return RunConfig(name=own["name"], mode=own["mode"], duration_s=own["duration_s"], settle_s=own["settle_s"],
-                     record=record, description=description, shaker_params=node_params["shaker"],
+                     record=record, interlocks=interlocks, description=description, shaker_params=node_params["shaker"],
                      sim_params=node_params["sim"], tracker_params=node_params["tracker"])
 
 
@@ -157,7 +178,7 @@ def load(path: Path | None = None) -> RunConfig:
         raise ValueError(f"cannot read run description {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise ValueError(f"run description {path} is not valid YAML: {exc}") from None
-    return from_dict(raw or {})
+    return from_dict(raw or {}, path.parent)
 
 
 def session_description(run_yaml: Mapping[str, Any]) -> dict[str, Any]:

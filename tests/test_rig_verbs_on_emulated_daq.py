@@ -77,6 +77,87 @@ def test_commission_recovers_the_emulated_plants_map_and_refuses_a_disconnected_
     assert not (tmp_path / "refused").exists()
 
 
+def _rig(tmp_path, seed: int = 5) -> None:
+    """rig.yaml (the emulated DAQ, the plant's sensor certificates) and a 10 s hardware run.yaml using it."""
+    rig = {"name": "rig-test", "fluid": {"name": "water-glycerol", "depth_mm": 5.7},
+           "shaker": {"backend": "nidaqmx", "device": "Dev1", "latency_blocks": 2, "sensor_ids": ["SN-A", "SN-B"],
+                      "calibration_v_per_g": list(_plant(seed).true_sensitivity_v_per_g)}}
+    (tmp_path / "rig.yaml").write_text(yaml.safe_dump(rig))
+    run = {"name": "hw", "mode": "hardware", "rig": "rig.yaml", "duration_s": 8.0, "settle_s": 3.0,
+           "drive": {"frequency_hz": 90.0, "gamma_g": 0.8, "ramp_g_s": 1.0},
+           "spinners": [{"design": "main", "position_mm": [0.0, 0.0]}]}
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(run))
+
+
+def _lab(tmp_path, env, *args, timeout=300):
+    return subprocess.run(["spinner-lab", *args], capture_output=True, text=True, cwd=tmp_path,
+                          env={**os.environ, **env}, timeout=timeout)
+
+
+def _rows(stdout: str) -> dict[str, str]:
+    """{item: OK/FAIL} of a check table."""
+    out = {}
+    for line in stdout.splitlines()[2:]:
+        m = re.match(r"(.+?)\s{2,}.*?\s(OK|FAIL)(\s|$)", line)
+        if m:
+            out[m.group(1).strip()] = m.group(2)
+    return out
+
+
+DEV = {"clock": "on_demand", "seed": 5, "serial_num": 0xC0FFEE}
+
+
+@pytest.fixture(scope="module")
+def rig_dir(tmp_path_factory):
+    """A rig description commissioned by ``spinner-lab commission --rig`` on the emulated DAQ, and a run using it."""
+    d = tmp_path_factory.mktemp("rig")
+    _rig(d)
+    done = _lab(d, emulator_env(d / "daq.yaml", DEV), "commission", "--rig", "rig.yaml", "--f-hz", "60,90,120",
+                "--out", "comm", "--no-plot")
+    assert done.returncode == 0, done.stderr
+    with open(d / "rig.yaml", "a") as fh:
+        fh.write("  commissioning_file: comm/commissioning.yaml\n")
+    return d
+
+
+def test_check_passes_on_a_commissioned_rig_and_names_what_does_not_fit(rig_dir):
+    ok = _lab(rig_dir, emulator_env(rig_dir / "check.yaml", DEV), "check", "run.yaml")
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    rows = _rows(ok.stdout)
+    assert len(rows) == 10 and set(rows.values()) == {"OK"}, ok.stdout
+    assert "EMULATED-DSA s/n 0x00C0FFEE (simulated)" in ok.stdout and ok.stdout.strip().endswith("items OK")
+    cases = [({**DEV, "events": [{"name": "disconnect", "at_s": 0.0, "channel": 0}]}, (), "sensors agree at rest"),
+             ({**DEV, "serial_num": 0xBEEF}, (), "commissioning fits this rig"),
+             (DEV, ("--max-age-days", "1e-9"), "commissioning age")]
+    for spec, extra, item in cases:
+        bad = _lab(rig_dir, emulator_env(rig_dir / "check.yaml", spec), "check", "run.yaml", *extra)
+        rows = _rows(bad.stdout)
+        assert bad.returncode == 1 and [k for k, v in rows.items() if v == "FAIL"] == [item], bad.stdout
+
+
+def test_a_hardware_run_on_the_emulated_daq_preflights_holds_and_records_its_devices(rig_dir):
+    unplugged = emulator_env(rig_dir / "run-daq.yaml", {**DEV, "events": [{"name": "disconnect", "at_s": 0.0,
+                                                                           "channel": 1}]})
+    refused = _lab(rig_dir, unplugged, "run", "run.yaml", "--out", "refused", "--no-analysis")
+    assert refused.returncode == 1 and "preflight failed" in refused.stderr and not (rig_dir / "refused").exists()
+    env = emulator_env(rig_dir / "run-daq.yaml", {**DEV, "clock": "realtime"})
+    done = _lab(rig_dir, env, "run", "run.yaml", "--out", "session", "--no-analysis", "--max-age-days", "1")
+    assert "commissioning fits this rig" in done.stderr, done.stderr  # the preflight table
+    assert (rig_dir / "session" / "run.yaml").exists(), done.stderr
+    session = yaml.safe_load((rig_dir / "session" / "run.yaml").read_text())
+    assert session["devices"]["daq"]["serial_num"] == "0x00C0FFEE" and "daq" in session["emulated_devices"]
+    assert session["run"]["rig"]["name"] == "rig-test" and session["run"]["fluid"]["name"] == "water-glycerol"
+    from spinner_lab.session.reader import SessionReader
+
+    states = [m.message for m in SessionReader(rig_dir / "session" / "bag").decoded_messages({"/shaker/state"})]
+    faults = {(s.fault, s.fault_reason) for s in states if s.fault}
+    assert states and all(s.backend == "nidaqmx" for s in states) and faults <= {("abort", "node shutting down")}, \
+        faults  # the only fault: the node's own taper to zero when the run stops it
+    holding = [s.gamma_meas_g for s in states if s.state == ShakerState.STATE_HOLDING]
+    assert len(holding) > 20 and np.mean(holding) == pytest.approx(0.8, rel=0.005)
+    assert done.returncode == 0, done.stderr
+
+
 def test_spinner_lab_stop_zeroes_the_emulated_daq_output_within_0p2_s(tmp_path):
     """A holding shaker node on the emulated DAQ (wall-clock sample clock); ``spinner-lab stop`` from another
     process; the DAQ's output samples show the drive at zero within 0.2 s of the request."""

@@ -83,9 +83,9 @@ class ClockWatcher:
             rclpy.try_shutdown()
 
 
-def _write_session_description(session: Path, cfg: RunConfig, preflight: list[CheckResult]) -> None:
+def _write_session_description(session: Path, cfg: RunConfig, preflight: list[CheckResult] | None = None) -> None:
     description = {"software_version": __version__, "python": sys.version.split()[0], "run": cfg.to_dict(),
-                   **session_devices(cfg, preflight)}
+                   **session_devices(cfg, preflight or [])}
     (session / "run.yaml").write_text(yaml.safe_dump(description, sort_keys=False))
 
 
@@ -98,7 +98,7 @@ def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0,
     from tqdm import tqdm
 
     session.mkdir(parents=True, exist_ok=True)
-    _write_session_description(session, cfg, preflight or [])
+    _write_session_description(session, cfg, preflight)
     specs = process_specs(cfg, session)
     supervisor = Supervisor(session / "logs")
     stop_reason: list[str] = []

@@ -49,3 +49,9 @@ def emulator_env(config: Path, *specs: dict[str, Any]) -> dict[str, str]:
     config.write_text(yaml.safe_dump({"devices": [dict(s) for s in specs]}, sort_keys=False))
     path = os.pathsep.join(filter(None, [str(EMULATION_DIR), os.environ.get("PYTHONPATH", "")]))
     return {"PYTHONPATH": path, "SPINNER_LAB_NIDAQMX_EMULATOR": str(config)}
+
+
+def read_output_log(directory: Path) -> list[dict[str, Any]]:
+    """The output samples a (child's) emulated device logged (see nidaqmx.emulation.read_output_log)."""
+    with emulated_nidaqmx() as emu:
+        return emu.read_output_log(directory)

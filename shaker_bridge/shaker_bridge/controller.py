@@ -186,7 +186,7 @@ _NAN_CHANNEL = ChannelStatus(math.nan, math.nan, math.nan, math.nan, math.nan, m
 class ShakerController:
     """Hold the bath's peak acceleration at a set point through a :class:`ShakerBackend`.
 
-    Not thread-safe: call all methods from one thread (a node's executor).
+    Not thread-safe: call all methods from one thread (a node's executor), except :meth:`request_stop`.
     """
 
     def __init__(self, backend: ShakerBackend, config: ControllerConfig) -> None:
@@ -214,6 +214,7 @@ class ShakerController:
         self._stop_from_v = 0.0
         self._stop_t_s = 0.0
         self._stop_over_s = config.stop_s
+        self._stop_request: float | None = None
         self._next_amp_v = 0.0
         self._next_transition: int | None = None
         self._last_heartbeat_s = 0.0
@@ -294,6 +295,16 @@ class ShakerController:
             return True, "stopping"
         return True, f"nothing to stop ({self.state.value})"
 
+    def request_stop(self, within_s: float) -> None:
+        """Thread-safe: ask for ``stop(within_s)``; the running (or next) step applies it before it plans the
+        next block, so another thread need not wait for the DAQ read in progress."""
+        self._stop_request = float(within_s)
+
+    def _apply_stop_request(self) -> None:
+        within_s, self._stop_request = self._stop_request, None
+        if within_s is not None:
+            self.stop(within_s=within_s)
+
     def abort(self, reason: str) -> None:
         """Cut the drive to zero within abort_s and latch FAULT with code ABORT."""
         self._latch(Fault(FaultCode.ABORT, reason or "abort requested", self.t_s))
@@ -326,6 +337,7 @@ class ShakerController:
                 self._needs_recover = False
             except BackendError:
                 pass
+        self._apply_stop_request()
         db = self._synth.next_block(n, self.f_hz, self._next_amp_v, self._next_transition)
         write_at = self.backend.next_write_sample
         t_block = self.backend.time_s
@@ -333,6 +345,7 @@ class ShakerController:
             blk = self.backend.exchange(np.clip(db.drive_v, -self.drive_limit_v, self.drive_limit_v))
         except BackendError as exc:
             return self._on_backend_error(exc, t_block)
+        self._apply_stop_request()  # one that came while the DAQ was read acts on the next block
         self.last_block = blk
         self._drive.write(write_at, np.vstack([db.phase_cycles, db.envelope_v]))
         g = self.config.calibration.to_g(blk.samples_v)

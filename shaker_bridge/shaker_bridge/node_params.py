@@ -40,6 +40,8 @@ PARAMS = [
               "but a stop waits for them)", 0, 8),
     ParamSpec("nice", -10, "hardware backends: the node's nice value (below 0 needs CAP_SYS_NICE; 0 leaves it): "
               "a starved DAQ loop underflows and halts the drive", -20, 19),
+    ParamSpec("realtime_priority", 0, "hardware backends: SCHED_RR priority of the node's threads (needs "
+              "CAP_SYS_NICE; 0 = off): on a saturated machine nice alone does not wake the DAQ loop in time", 0, 99),
     ParamSpec("accel_batch_s", 0.1, "length of each shaker/accel message, s", 0.01, 2.0),
     ParamSpec("inject", [""], "fault injections of a simulated plant NAME@SECONDS[:key=value,...], e.g. accel_loss@30"),
     ParamSpec("frame_id", "shaker", "frame_id of published messages"),

@@ -85,7 +85,8 @@ def daq_preflight(
         return [CheckResult(i, "-", False, f"not checked: {why}") for i in items]
 
     try:
-        backend = make_backend(backend_name, **backend_kwargs)
+        # long blocks (two per rest_s) and one queued: reading zeros must not underflow on a busy machine
+        backend = make_backend(backend_name, **{**backend_kwargs, "block_s": rest_s / 2, "latency_blocks": 1})
         info = backend.device_info()
     except (DaqUnavailableError, BackendError, ValueError, OSError) as exc:
         return [CheckResult("DAQ opens", backend_name, False, str(exc).splitlines()[0]),

@@ -27,6 +27,7 @@ import os
 import queue
 import threading
 from array import array
+from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -130,7 +131,7 @@ class ShakerNode(Node):
         self.get_logger().info(f"backend {v['backend']}, ceiling at {v['frequency_hz']} Hz: "
                                f"{self._ceiling_g(v['frequency_hz']):.3f} g")
         if not self.backend.paced_by_node_clock:
-            self._raise_priority(v["nice"])
+            self._raise_priority(v["nice"], v["realtime_priority"])
             self._outbox: queue.Queue = queue.Queue(maxsize=OUTBOX_UPDATES)
             self.unpublished = 0
         self.controller.start()  # last: on hardware the DAQ's clock runs from here and the loop must keep up
@@ -157,15 +158,21 @@ class ShakerNode(Node):
             raise ValueError(f"commissioning_file {path} does not fit this rig: {'; '.join(problems)}")
         return str(c.drive_map_path)
 
-    def _raise_priority(self, nice: int) -> None:
-        """Set the process's nice value (for the DAQ-paced loop); a refusal is logged, not fatal."""
-        if nice == 0:
-            return
+    def _raise_priority(self, nice: int, realtime_priority: int) -> None:
+        """Scheduling of this thread and the threads it starts (the DAQ loop, the publisher): the nice value, also
+        of the Linux scheduling autogroup when the node leads its own session (as a run starts it: nice does
+        not count across sessions otherwise), and optionally SCHED_RR. A refusal is logged, not fatal."""
         try:
-            os.setpriority(os.PRIO_PROCESS, 0, nice)
+            if nice:
+                os.setpriority(os.PRIO_PROCESS, 0, nice)
+                autogroup = Path("/proc/self/autogroup")
+                if os.getsid(0) == os.getpid() and autogroup.exists():
+                    autogroup.write_text(str(nice))
+            if realtime_priority:
+                os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(realtime_priority))
         except OSError as exc:
-            self.get_logger().warn(f"could not set nice {nice} ({exc.strerror}): the DAQ loop may be starved and "
-                                   "underflow on a busy machine")
+            self.get_logger().warn(f"could not raise the scheduling priority ({exc.strerror}): the DAQ loop may be "
+                                   "starved and underflow on a busy machine")
 
     # --- commands --------------------------------------------------------------------------
     def on_set_drive(self, req: SetDrive.Request, resp: SetDrive.Response) -> SetDrive.Response:
@@ -188,8 +195,14 @@ class ShakerNode(Node):
         return float(self.controller.config.ceiling.gamma_max_g(f_hz))
 
     def on_stop(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
-        with self._lock:
-            resp.success, resp.message = self.controller.stop(within_s=self.controller.config.operator_stop_s)
+        """Without the lock (the DAQ loop holds it while it waits for a block): the next block tapers."""
+        within_s = self.controller.config.operator_stop_s
+        self.controller.request_stop(within_s)
+        state = self.controller.state
+        resp.success = True
+        resp.message = (f"stopping: the drive ramps to zero over {within_s:g} s from the next block"
+                        if state in (ShakerState.RAMPING, ShakerState.HOLDING) else f"nothing to stop ({state.value})")
+        self.get_logger().info(f"shaker/stop: {resp.message}")
         return resp
 
     def on_reset_fault(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:

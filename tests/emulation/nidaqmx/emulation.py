@@ -213,6 +213,7 @@ class EmulatedDevice:
         self._open_now: tuple[str, ...] = ()
         self._open_latched: tuple[str, ...] | None = None
         self._idle_v = 0.0
+        self._rng = np.random.default_rng(spec.seed + 1)
         for ev in spec.events:
             if ev["name"] not in EMULATOR_EVENTS:
                 from shaker_bridge.backends.sim import SIM_HOOKS
@@ -339,6 +340,14 @@ class EmulatedDevice:
     def _advance_to_now(self) -> None:
         self._advance(self._now_sample())
 
+    def _advance_if_dry(self) -> None:
+        """Advance to now only if the output may have run dry (or a removal is due) since the last advance:
+        otherwise nothing observable has happened yet (saves computing the plant in small pieces)."""
+        now = self._now_sample()
+        due = bool(self._rate) and self._removal_s() <= self.plant_time_s + (now - self._clocked) / self._rate
+        if self._out is None or self._out.queued() < now - self._clocked or self._out.error is not None or due:
+            self._advance(now)
+
     def _advance(self, to: int) -> None:
         """Clock samples self._clocked .. to - 1: generate the output, run the plant, acquire the inputs."""
         n = to - self._clocked
@@ -425,8 +434,7 @@ class EmulatedDevice:
             v = np.where(plugged, v, dc_open)
             if ch.ai_coupling is Coupling.GND:
                 v = np.zeros(n)
-        rng = np.random.default_rng()
-        v = v + INPUT_NOISE_V * rng.standard_normal(n)
+        v = v + INPUT_NOISE_V * self._rng.standard_normal(n)
         lsb = (ch.ai_max - ch.ai_min) / 2**ADC_BITS
         return np.clip(np.round(v / lsb) * lsb, ch.ai_min, ch.ai_max)
 
@@ -438,14 +446,11 @@ class EmulatedDevice:
             if self._out is None or self._out.task is not task:
                 self.ao_prewrite(task, data)
                 return len(data)
-            self._advance_to_now()
-            self.check_present(task.name)
-            if self._out.error is not None:
-                raise self._out.error
         deadline = time.monotonic() + (math.inf if timeout_s < 0 else timeout_s)
         while True:
             with self.lock:
-                self._advance_to_now()
+                self._advance_if_dry()
+                self.check_present(task.name)
                 out = self._out
                 if out is None or out.task is not task:
                     raise _error(DaqWriteError, "The task stopped while writing.", DAQmxErrors.INVALID_TASK,
@@ -498,8 +503,7 @@ class EmulatedDevice:
     def open_channels(self) -> tuple[str, ...]:
         """Names of the AI channels whose open-channel detection fires now."""
         with self.lock:
-            self._advance_to_now()
-            return self._open_now
+            return self._open_now  # as of the newest samples clocked (a read has just advanced the clock)
 
 
 _DEVICES: dict[str, EmulatedDevice] | None = None

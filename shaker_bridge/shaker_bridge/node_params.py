@@ -22,6 +22,7 @@ PARAMS = [
     dataclasses.replace(GAMMA_G, description="peak acceleration set point at start-up, g"),
     ParamSpec("ramp_g_s", 0.2, "set-point ramp rate, g/s", 0.001, 5.0),
     ParamSpec("autostart", False, "ramp to gamma_g at start-up (else wait for shaker/set_drive)"),
+    ParamSpec("autostart_on_heartbeat", False, "ramp to gamma_g at the first shaker/heartbeat (a supervised start)"),
     ParamSpec("ceiling_g", 3.0, "user ceiling on the acceleration, g (the Faraday margin may be lower)", 0.0, 10.0),
     ParamSpec("margin", 0.85, "fraction of the Faraday threshold the ceiling stays below", 0.1, 1.0),
     ParamSpec("faraday_table_file", "", "CSV of the fluid's Faraday threshold by frequency ('' = shipped)"),

@@ -7,7 +7,11 @@ default 0.05 s blocks), ``shaker/accel`` (AccelBlock, raw calibrated samples in
 ramps to zero over ``operator_stop_s``, from the next block written) and
 ``shaker/reset_fault`` (std_srvs/Trigger); subscribes ``shaker/heartbeat``
 (std_msgs/Empty): with ``heartbeat_timeout_s`` > 0 the drive is cut when neither a
-heartbeat nor a command arrives in time (loss of the ROS side).
+heartbeat nor a command arrives in time (loss of the ROS side). A supervised run sets
+``autostart_on_heartbeat``: the drive ramps up at the first heartbeat, not before.
+With the sim backend on simulated time a heartbeat counts at the node clock's time
+when it is handled, so a node that falls behind and catches up in one go does not
+see a gap that its supervisor never left.
 
 The backend is any registered in the entry-point group ``spinner_lab.shaker_backends``
 (parameter ``backend``); its own parameters (``ShakerBackend.PARAMS``) are declared
@@ -115,7 +119,12 @@ class ShakerNode(Node):
         self.create_service(SetDrive, "shaker/set_drive", self.on_set_drive)
         self.create_service(Trigger, "shaker/stop", self.on_stop)
         self.create_service(Trigger, "shaker/reset_fault", self.on_reset_fault)
-        self.create_subscription(Empty, "shaker/heartbeat", lambda _msg: self.controller.heartbeat(), 10)
+        self.create_subscription(Empty, "shaker/heartbeat", self.on_heartbeat, 10)
+        self._awaiting_heartbeat = bool(v["autostart_on_heartbeat"] and not v["autostart"] and v["gamma_g"] > 0)
+        if self._awaiting_heartbeat:  # a set point that would be refused at the first heartbeat is refused now
+            ok, reason = self.controller.config.ceiling.check_setpoint(v["frequency_hz"], v["gamma_g"])
+            if not (ok and self.controller.config.drive_map.covers(v["frequency_hz"])):
+                raise ValueError(f"start-up set point refused: {reason if not ok else 'outside the drive map'}")
         self._lock = threading.Lock()
         self._accel: list[np.ndarray] = []
         self._drive: list[np.ndarray] = []
@@ -134,9 +143,9 @@ class ShakerNode(Node):
             self._raise_priority(v["nice"], v["realtime_priority"])
             self._outbox: queue.Queue = queue.Queue(maxsize=OUTBOX_UPDATES)
             self.unpublished = 0
+        self._clock_start_ns: int | None = None
         self.controller.start()  # last: on hardware the DAQ's clock runs from here and the loop must keep up
         if self.backend.paced_by_node_clock:
-            self._clock_start_ns: int | None = None
             self.create_timer(v["block_s"], self._sim_tick)
         else:
             for loop in (self._hardware_loop, self._publish_loop):
@@ -175,6 +184,18 @@ class ShakerNode(Node):
                                    "starved and underflow on a busy machine")
 
     # --- commands --------------------------------------------------------------------------
+    def on_heartbeat(self, _msg: Empty) -> None:
+        """A supervisor's heartbeat: keeps the drive alive; the first one starts it if asked to."""
+        with self._lock:
+            if self._awaiting_heartbeat:
+                self._awaiting_heartbeat = False
+                ok, reason = self.controller.set_drive(self.v["frequency_hz"], self.v["gamma_g"], self.v["ramp_g_s"])
+                (self.get_logger().info if ok else self.get_logger().error)(f"first heartbeat: set point {reason}")
+            t_s = None
+            if self._clock_start_ns is not None:  # sim backend: the sample clock follows the node clock
+                t_s = max(self.controller.t_s, (self.get_clock().now().nanoseconds - self._clock_start_ns) / 1e9)
+            self.controller.heartbeat(t_s)
+
     def on_set_drive(self, req: SetDrive.Request, resp: SetDrive.Response) -> SetDrive.Response:
         with self._lock:
             ramp = None  # the configured rate, unless a ramp time is asked for
@@ -185,7 +206,10 @@ class ShakerNode(Node):
             self.controller.heartbeat()
             resp.gamma_ceiling_g = self._ceiling_g(req.frequency_hz)
         resp.accepted, resp.reason = bool(ok), reason
-        (self.get_logger().info if ok else self.get_logger().warn)(f"set_drive: {reason}")
+        if ok:  # one severity per call site: rclpy refuses a call site that changes it
+            self.get_logger().info(f"set_drive: {reason}")
+        else:
+            self.get_logger().warning(f"set_drive: {reason}")
         return resp
 
     def _ceiling_g(self, f_hz: float) -> float:

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from spinner_common.lifeline import arm_orphan_deadline, die_with_supervisor, supervisor_gone
 from spinner_common.params import ParamSpec
 from spinner_common.qos import DATA_QOS_DEPTH
 
@@ -159,13 +160,22 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     context in the middle of a callback; both signals raise KeyboardInterrupt in the
     spinning thread instead. A ValueError from the factory (bad parameters) is
     logged as a configuration error and gives exit code 2.
+
+    Started by a run's supervisor (:mod:`spinner_common.lifeline`), the node also ends
+    when the supervisor dies: SIGTERM from the kernel, or its own check of the parent
+    pid in every spin slice; an orphan that does not finish its clean shutdown within
+    ``lifeline.ORPHAN_EXIT_S`` is ended. Once stopping, further SIGINT/SIGTERM are
+    ignored, so that the clean stop (the shaker's taper) always runs to its end.
     """
     import signal
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    supervisor = die_with_supervisor()
+
     def _interrupt(_signum, _frame) -> None:
+        arm_orphan_deadline(supervisor)  # the parent-death signal: the clean stop gets its deadline now
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _interrupt)
@@ -184,9 +194,14 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         # use_sim_time a stopped clock would otherwise leave the executor waiting forever
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.1)
+            if supervisor_gone(supervisor):
+                rclpy.logging.get_logger(logger_name).error(f"supervisor (pid {supervisor}) is gone: shutting down")
+                break
     except KeyboardInterrupt:
         pass
     finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the clean stop short
+            signal.signal(sig, signal.SIG_IGN)
         close = getattr(node, "close", None)
         if callable(close):
             close()

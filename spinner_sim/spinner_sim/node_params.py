@@ -9,7 +9,7 @@ from spinner_common.params import ParamSpec
 from spinner_common.shared_params import FREQUENCY_HZ, GAMMA_G, PX_PER_MM
 
 from .outlines import DESIGNS
-from .params import Drive, SimParams, Spinner
+from .params import TORQUE_METHODS, Drive, SimParams, Spinner
 
 PARAMS = [
     ParamSpec("output_mode", "camera", "camera: render frames for the tracker; model: publish spinners/state",
@@ -27,7 +27,7 @@ PARAMS = [
     ParamSpec("gamma_ref_g", 1.6, "acceleration at which free_speeds_rad_s hold, g", 0.01, 10.0),
     ParamSpec("free_speed_exponent", 2.0, "free speed ~ (gamma/gamma_ref)^exponent (assumption)", 0.0, 6.0),
     ParamSpec("real_time_factor", 1.0, "simulated seconds per wall second", 0.01, 1000.0),
-    ParamSpec("publish_clock", False, "publish the simulated time on clock (for use_sim_time graphs)"),
+    ParamSpec("publish_clock", False, "publish the simulated time on /clock (for use_sim_time graphs)"),
     ParamSpec("start_delay_s", 0.0, "wall seconds to wait before the simulated clock starts", 0.0, 600.0),
     ParamSpec("wait_for_subscribers", [""], "topics that must each have a subscriber (e.g. the recorder's, the "
               "tracker's) before the simulated clock starts, so that nothing of the run is missed"),
@@ -45,6 +45,8 @@ PARAMS = [
     ParamSpec("publish_raw", True, "publish camera/image_raw"),
     ParamSpec("seed", 1, "seed of the rendered noise and jitter", 0, 2**31 - 1),
     ParamSpec("frame_id", "camera", "frame_id of images, camera_info and states"),
+    ParamSpec("method_torques", "direct", "wave torques: direct (point-pair sums) or map (periodic map per pair)",
+              choices=TORQUE_METHODS),
 ]
 
 LIVE_PARAMS = ("real_time_factor", "follow_shaker", "frequency_hz", "gamma_g", "noise_dn")

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.integrate import DOP853, RK45, OdeSolver
 
 from .dynamics import SpinnerModel
-from .params import Drive, SimParams
+from .params import TORQUE_METHODS, Drive, SimParams
 
 
 @dataclass(frozen=True)
@@ -47,11 +47,17 @@ class SimRig:
 
     ``params`` gives the spinners, fluid and constants; its ``drive`` is the initial
     drive, and each spinner's ``free_speed_rad_s`` is the free speed at gamma_ref.
+    ``method_torques``: "direct" point-pair sums or "map" (a torque map per frequency;
+    see :class:`.dynamics.SpinnerModel`).
     Times are simulated seconds from the start (``t_s``).
     """
 
-    def __init__(self, params: SimParams, assumption: DriveAssumption | None = None) -> None:
+    def __init__(self, params: SimParams, assumption: DriveAssumption | None = None,
+                 method_torques: str = "direct") -> None:
+        if method_torques not in TORQUE_METHODS:
+            raise ValueError(f"method_torques must be one of {TORQUE_METHODS}, got {method_torques!r}")
         self.assumption = assumption or DriveAssumption()
+        self.method_torques = method_torques
         self.params = params
         self.t_s = 0.0
         self._model_frequency_hz = float("nan")
@@ -81,7 +87,7 @@ class SimRig:
 
     def _build(self, frequency_hz: float) -> None:
         drive = Drive(frequency_hz=frequency_hz, gamma_g=self.assumption.gamma_ref_g)
-        self._model = SpinnerModel(self.params.replace(drive=drive))
+        self._model = SpinnerModel(self.params.replace(drive=drive), torques=self.method_torques)
         self._model_frequency_hz = frequency_hz
 
     def set_drive(self, frequency_hz: float, gamma_g: float) -> None:

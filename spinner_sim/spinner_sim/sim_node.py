@@ -1,10 +1,11 @@
 """spinner_sim node: the simulated rig, publishing exactly what the hardware publishes.
 
-Topics (relative names): publishes ``camera/image_raw`` (sensor_msgs/Image mono8),
-``camera/image_raw/compressed`` (PNG, optional), ``camera/camera_info`` (camera
-mode), ``spinners/state`` (model mode), ``sim/ground_truth``, ``diagnostics`` and,
-when faster than real time, ``clock``; subscribes ``shaker/state``; service
-``sim/reset``. All model and rendering logic is in :mod:`spinner_sim.rig` and
+Topics (relative names, moved by a namespace): publishes ``camera/image_raw``
+(sensor_msgs/Image mono8), ``camera/image_raw/compressed`` (PNG, optional),
+``camera/camera_info`` (camera mode), ``spinners/state`` (model mode),
+``sim/ground_truth``, ``diagnostics`` and, when faster than real time, ``/clock``
+(absolute, where rclpy's time source listens, so a namespace does not move it);
+subscribes ``shaker/state``; service ``sim/reset``. All model and rendering logic is in :mod:`spinner_sim.rig` and
 :mod:`spinner_sim.render`; this module only translates to and from ROS.
 
 Time: simulated time starts at the wall-clock time the node started (so recordings
@@ -54,7 +55,8 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("spinner_sim")
         self.v = declare_parameters(self, PARAMS)
-        self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]))
+        self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]),
+                          self.v["method_torques"])
         self.camera_mode = self.v["output_mode"] == "camera"
         if self.camera_mode:
             self.camera = CameraModel(width_px=self.v["width_px"], height_px=self.v["height_px"],
@@ -73,7 +75,7 @@ class SimNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.pub_clock = None
         if self.v["publish_clock"]:
-            self.pub_clock = self.create_publisher(ClockMsg, "clock", QoSProfile(
+            self.pub_clock = self.create_publisher(ClockMsg, "/clock", QoSProfile(
                 depth=DATA_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(ShakerState, "shaker/state", self.on_shaker, 10)
         self.create_service(ResetSim, "sim/reset", self.on_reset)

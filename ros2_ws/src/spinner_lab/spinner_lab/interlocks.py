@@ -1,6 +1,7 @@
 """A run's interlocks, ROS-free: what stops the drive and ends the run as failed, and why.
 
-The run description's ``interlocks`` section switches them and sets their limits::
+The run description's ``interlocks`` section switches them and sets their limits (the
+defaults shown are a hardware run's; :meth:`InterlockSpec.for_mode`)::
 
     interlocks:
       shaker_fault: true         # the shaker reports FAULT
@@ -16,6 +17,7 @@ trip in the session and exits non-zero.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
@@ -36,12 +38,20 @@ class InterlockSpec:
     disk_free_min_mb: float | None = 500.0
 
     @classmethod
-    def from_section(cls, raw: Any) -> tuple[InterlockSpec, list[str]]:
-        """The spec and every problem of a parsed ``interlocks`` section (one line each)."""
+    def for_mode(cls, mode: str) -> InterlockSpec:
+        """The defaults: all on for hardware; in simulation only the shaker fault and the disk (a foreign
+        publisher is flagged by the graph watch, exit status 3, and a simulated spinner has no one to hurt)."""
+        return cls() if mode == "hardware" else cls(tracker_lost_s=None, foreign_publisher=False)
+
+    @classmethod
+    def from_section(cls, raw: Any, mode: str = "hardware") -> tuple[InterlockSpec, list[str]]:
+        """The spec (the mode's defaults for keys not given) and every problem of a parsed ``interlocks``
+        section (one line each)."""
+        base = cls.for_mode(mode)
         if raw is None:
-            return cls(), []
+            return base, []
         if not isinstance(raw, Mapping):
-            return cls(), [f"interlocks must be a mapping, got {raw!r}"]
+            return base, [f"interlocks must be a mapping, got {raw!r}"]
         problems = [f"interlocks.{k}: unknown key (known: {', '.join(KEYS)})" for k in raw if k not in KEYS]
         values: dict[str, Any] = {}
         for key in ("shaker_fault", "foreign_publisher"):
@@ -58,7 +68,7 @@ class InterlockSpec:
                     values[key] = None if v is None else float(v)
                 else:
                     problems.append(f"interlocks.{key} must be a number >= 0 or null (off), got {v!r}")
-        return cls(**values), problems
+        return dataclasses.replace(base, **values), problems
 
     def to_dict(self) -> dict[str, Any]:
         """YAML-ready."""

@@ -3,7 +3,8 @@
 See ``data/default_run.yaml`` for the shipped default (the paper's reference case) and
 every key. Units are in the key names; positions are lab-frame mm (x right, y up, seen
 from above). The run owns the top-level keys ``name``, ``mode``, ``duration_s``,
-``settle_s`` and ``record``; every other section belongs to the node package that reads
+``settle_s``, ``record`` and ``ros`` (the run's ROS graph: :mod:`spinner_lab.isolation`);
+every other section belongs to the node package that reads
 it, which turns it into its node's parameters and checks them against the ParamSpecs the
 node declares (``<package>.run_section``):
 
@@ -33,9 +34,12 @@ from typing import Any
 import yaml
 from spinner_common.params import ConfigError, ParamSpec, checked_value
 from spinner_common.rig import apply_rig, fluid_problems
+from spinner_sim.outlines import outline_file
 
 from shaker_bridge import run_section as shaker_section
 from spinner_lab.interlocks import InterlockSpec
+from spinner_lab.isolation import RosSpec, parse_ros_section
+from spinner_lab.live.view_spec import ViewSpec
 from spinner_sim import run_section as sim_section
 from spinner_tracker import run_section as tracker_section
 
@@ -53,7 +57,7 @@ NODE_SECTIONS = (*shaker_section.SECTIONS, *sim_section.SECTIONS, *tracker_secti
 RIG_SECTIONS = ("shaker", "camera", "tracker")
 """The sections a rig description may hold (besides its name and fluid)."""
 RUN_OWNED = ("rig", "fluid", "interlocks")
-TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", *RUN_OWNED, *NODE_SECTIONS)
+TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", "ros", "view", *RUN_OWNED, *NODE_SECTIONS)
 
 
 def default_run_path() -> Path:
@@ -88,6 +92,8 @@ class RunConfig:
     shaker_params: dict[str, Any] = field(default_factory=dict)
     sim_params: dict[str, Any] = field(default_factory=dict)
     tracker_params: dict[str, Any] = field(default_factory=dict)
+    ros: RosSpec = field(default_factory=RosSpec)
+    view: ViewSpec = field(default_factory=ViewSpec)
 
     @property
     def measures_frames(self) -> bool:
@@ -100,7 +106,10 @@ class RunConfig:
         return {"name": self.name, "mode": self.mode, "duration_s": self.duration_s, "settle_s": self.settle_s,
                 **self.description,
                 "record": {"topics": rec.topics if isinstance(rec.topics, str) else list(rec.topics),
-                           "exclude": list(rec.exclude)}}
+                           "exclude": list(rec.exclude)},
+                "ros": {"domain_id": self.ros.domain_id, "discovery_range": self.ros.discovery_range,
+                        "static_peers": list(self.ros.static_peers)},
+                "view": {"enabled": self.view.enabled, "host": self.view.host, "port": self.view.port}}
 
 
 def _record(raw: Any, problems: list[str]) -> RecordSpec:
@@ -145,8 +154,18 @@ def from_dict(raw: Any, base_dir: Path | None = None) -> RunConfig:
         problems += [problem] if problem else []
         own[spec.name] = spec.default if problem else value
     record = _record(raw.get("record"), problems)
-    interlocks, found = InterlockSpec.from_section(raw.get("interlocks"))
+    interlocks, found = InterlockSpec.from_section(raw.get("interlocks"), own["mode"])
     problems += found + fluid_problems(raw.get("fluid"))
+    try:
+        ros = parse_ros_section(raw.get("ros"))
+    except ValueError as exc:
+        problems.append(str(exc))
+        ros = RosSpec()
+    try:
+        view = ViewSpec.from_dict(raw.get("view"))
+    except ValueError as exc:
+        problems.append(str(exc))
+        view = ViewSpec()
     description = {k: v for k, v in raw.items() if k in NODE_SECTIONS or k in RUN_OWNED}
     description["interlocks"] = interlocks.to_dict()
     try:
@@ -162,11 +181,14 @@ def from_dict(raw: Any, base_dir: Path | None = None) -> RunConfig:
             node_params[name] = reader(checked)
         except ConfigError as exc:
             problems += exc.problems
+    if own["mode"] == "hardware" and "tracker" in node_params:  # the designs' outlines: the tracker's reference
+        node_params["tracker"]["outline_paths"] = [str(outline_file(s["design"])) for s in description["spinners"]]
     if problems:
         raise ConfigError(problems)
     return RunConfig(name=own["name"], mode=own["mode"], duration_s=own["duration_s"], settle_s=own["settle_s"],
-                     record=record, interlocks=interlocks, description=description, shaker_params=node_params["shaker"],
-                     sim_params=node_params["sim"], tracker_params=node_params["tracker"])
+                     record=record, interlocks=interlocks, description=description,
+                     shaker_params=node_params["shaker"], sim_params=node_params["sim"],
+                     tracker_params=node_params["tracker"], ros=ros, view=view)
 
 
 def load(path: Path | None = None) -> RunConfig:

@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from spinner_lab.live.run_nodes import live_nodes
 from spinner_lab.run_config import RunConfig
 from spinner_lab.supervisor import ProcessSpec
 
@@ -55,6 +56,8 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
         "topics": [] if cfg.record.topics == "all" else list(cfg.record.topics),
         "exclude": list(cfg.record.exclude) or [""],
     })
+    # the live nodes start before (so stop after) every source of the frames they follow
+    nodes.update(live_nodes(cfg))
     nodes["shaker"] = ("shaker_bridge", "shaker_node", cfg.shaker_params)
     if cfg.measures_frames:
         nodes["tracker"] = ("spinner_tracker", "tracker_node", cfg.tracker_params)
@@ -64,10 +67,36 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "publish_clock": True,
             "start_delay_s": START_DELAY_S,
             # the recorder and the tracker must be listening before the first frame
-            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel",
+            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel", "sync/state",
                                      *(["camera/image_raw", "camera/camera_info"] if cfg.measures_frames else [])],
         })
     return nodes
+
+
+HEARTBEAT_TIMEOUT_S = 0.3
+"""Wall seconds without the run's heartbeat after which the shaker on the rig cuts its drive (abort taper
+0.02 s and one block of DAQ latency later it is at zero: within 0.5 s of the last heartbeat)."""
+
+SIM_HEARTBEAT_TIMEOUT_S = 2.0
+"""The same in simulation, in wall-equivalent seconds: nothing physical is driven there, and a loaded
+machine (seen: 0.3 s gaps with the load average at 15 on 2 cores) must not fault a run."""
+
+
+def supervised_parameters(name: str, cfg: RunConfig) -> dict[str, Any]:
+    """Parameters a run adds to a node because the run supervises it.
+
+    The shaker takes the supervisor's ``shaker/heartbeat``: it starts its drive at the first
+    one and cuts it after :data:`HEARTBEAT_TIMEOUT_S` without one (:data:`SIM_HEARTBEAT_TIMEOUT_S`
+    in simulation, counted on the simulated clock: times the real-time factor), unless the
+    description's ``shaker.heartbeat_timeout_s`` says otherwise.
+    """
+    if name != "shaker":
+        return {}
+    timeout_s = HEARTBEAT_TIMEOUT_S
+    if cfg.mode == "sim":
+        timeout_s = SIM_HEARTBEAT_TIMEOUT_S * cfg.sim_params.get("real_time_factor", 1.0)
+    return {"autostart": False, "autostart_on_heartbeat": True,
+            "heartbeat_timeout_s": cfg.shaker_params.get("heartbeat_timeout_s") or timeout_s}  # a given one stays
 
 
 def resolve_executables(cfg: RunConfig) -> dict[str, Path]:
@@ -81,6 +110,7 @@ def process_specs(cfg: RunConfig, session_dir: Path) -> list[ProcessSpec]:
     sim_time = ["-p", "use_sim_time:=true"] if cfg.mode == "sim" else []
     executables = resolve_executables(cfg)
     for name, (_package, _executable, params) in node_parameters(cfg).items():
+        params = {**params, **supervised_parameters(name, cfg)}
         node_name = f"{name}"
         pfile = write_params(session_dir / "params" / f"{name}.yaml", node_name, params)
         argv = [str(executables[name])]

@@ -32,5 +32,7 @@ def test_switched_off_interlocks_never_trip_and_bad_sections_are_refused_with_ev
     assert off.on_foreign_publisher("x", 1.0) is None and off.on_disk_free(0, 1.0) is None
     spec, problems = InterlockSpec.from_section({"tracker_lost_s": -1, "shaker_fault": "yes", "flood": 1})
     assert len(problems) == 3 and spec == InterlockSpec()
+    sim, _ = InterlockSpec.from_section(None, "sim")
+    assert sim.shaker_fault and sim.tracker_lost_s is None and not sim.foreign_publisher
     spec, problems = InterlockSpec.from_section({"tracker_lost_s": None, "disk_free_min_mb": 50})
     assert not problems and spec.tracker_lost_s is None and spec.disk_free_min_mb == 50.0

@@ -3,7 +3,8 @@
 Publishes ``shaker/state`` (ShakerState, every control update: 20 Hz with the
 default 0.05 s blocks), ``shaker/accel`` (AccelBlock, raw calibrated samples in
 0.1 s batches) and ``diagnostics`` (1 Hz); services ``shaker/set_drive``
-(SetDrive, validated: refused with the reason), ``shaker/stop`` and
+(SetDrive, validated: refused with the reason), ``shaker/stop`` (the drive
+ramps to zero over ``operator_stop_s``, from the next block written) and
 ``shaker/reset_fault`` (std_srvs/Trigger); subscribes ``shaker/heartbeat``
 (std_msgs/Empty): with ``heartbeat_timeout_s`` > 0 the drive is cut when neither a
 heartbeat nor a command arrives in time (loss of the ROS side). A supervised run sets
@@ -26,8 +27,11 @@ zero volts. All control logic is in :mod:`shaker_bridge.controller`.
 from __future__ import annotations
 
 import math
+import os
+import queue
 import threading
 from array import array
+from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -49,6 +53,8 @@ from spinner_interfaces.msg import ShakerState as ShakerStateMsg
 from spinner_interfaces.srv import SetDrive
 
 from .backends import backend_class
+from .backends.base import BackendError
+from .commissioning_file import commissioning_problems, load_commissioning
 from .config import build_config
 from .controller import ShakerController, StatusRecord
 from .faults import FaultCode
@@ -56,6 +62,9 @@ from .injection import parse_injection
 from .node_params import BACKEND, node_param_specs
 from .safety import DEFAULT_TABLE
 from .states import ShakerState
+
+OUTBOX_UPDATES = 200
+"""Hardware: updates waiting to be published at most (10 s of 0.05 s blocks); beyond, they are counted, dropped."""
 
 STATE_CODES = {
     ShakerState.IDLE: ShakerStateMsg.STATE_IDLE,
@@ -93,11 +102,13 @@ class ShakerNode(Node):
         injections = [parse_injection(text) for text in filter(None, v["inject"])]
         cls = backend_class(backend)
         own = {spec.name: v[spec.name] for spec in cls.PARAMS}
-        self.backend = cls(block_s=v["block_s"], sample_rate_hz=v["sample_rate_hz"], **own)
+        self.backend = cls(block_s=v["block_s"], sample_rate_hz=v["sample_rate_hz"],
+                           latency_blocks=v["latency_blocks"], **own)
         calib = tuple(v["calibration_v_per_g"])
+        drive_map = v["drive_map_file"] or self._commissioned_map(v["commissioning_file"], calib)
         self.controller = ShakerController(self.backend, build_config(
             self.backend, calibration_v_per_g=None if calib == (0.0, 0.0) else calib,
-            drive_map_path=v["drive_map_file"] or None, faraday_table_path=v["faraday_table_file"] or DEFAULT_TABLE,
+            drive_map_path=drive_map, faraday_table_path=v["faraday_table_file"] or DEFAULT_TABLE,
             ceiling_g=v["ceiling_g"], margin=v["margin"], ramp_g_s=v["ramp_g_s"],
             heartbeat_timeout_s=v["heartbeat_timeout_s"] or None))
         for name, at_s, params in injections:
@@ -120,21 +131,57 @@ class ShakerNode(Node):
         self._accel_start: tuple[int, Header] | None = None
         self.last: StatusRecord | None = None
         self.updates = 0
-        self.controller.start()
         if v["autostart"] and v["gamma_g"] > 0:
             ok, reason = self.controller.set_drive(v["frequency_hz"], v["gamma_g"], v["ramp_g_s"])
             if not ok:
                 raise ValueError(f"start-up set point refused: {reason}")
         self._stop = threading.Event()
-        self._clock_start_ns: int | None = None
-        if self.backend.paced_by_node_clock:
-            self.create_timer(v["block_s"], self._sim_tick)
-        else:
-            self._thread = threading.Thread(target=self._hardware_loop, daemon=True)
-            self._thread.start()
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"backend {v['backend']}, ceiling at {v['frequency_hz']} Hz: "
                                f"{self._ceiling_g(v['frequency_hz']):.3f} g")
+        if not self.backend.paced_by_node_clock:
+            self._raise_priority(v["nice"], v["realtime_priority"])
+            self._outbox: queue.Queue = queue.Queue(maxsize=OUTBOX_UPDATES)
+            self.unpublished = 0
+        self._clock_start_ns: int | None = None
+        self.controller.start()  # last: on hardware the DAQ's clock runs from here and the loop must keep up
+        if self.backend.paced_by_node_clock:
+            self.create_timer(v["block_s"], self._sim_tick)
+        else:
+            for loop in (self._hardware_loop, self._publish_loop):
+                threading.Thread(target=loop, daemon=True).start()
+
+    def _commissioned_map(self, path: str, calib: tuple[float, float]) -> str | None:
+        """The drive map of commissioning file ``path`` (None without one), which must fit this DAQ and these
+        sensitivities (ValueError: bad configuration)."""
+        if not path:
+            return None
+        try:
+            c = load_commissioning(path)
+            problems = commissioning_problems(c, self.backend.device_info(), None if calib == (0.0, 0.0) else calib)
+        except (ValueError, BackendError) as exc:
+            self.backend.close()
+            raise ValueError(f"commissioning_file: {exc}") from None
+        if problems:
+            self.backend.close()
+            raise ValueError(f"commissioning_file {path} does not fit this rig: {'; '.join(problems)}")
+        return str(c.drive_map_path)
+
+    def _raise_priority(self, nice: int, realtime_priority: int) -> None:
+        """Scheduling of this thread and the threads it starts (the DAQ loop, the publisher): the nice value, also
+        of the Linux scheduling autogroup when the node leads its own session (as a run starts it: nice does
+        not count across sessions otherwise), and optionally SCHED_RR. A refusal is logged, not fatal."""
+        try:
+            if nice:
+                os.setpriority(os.PRIO_PROCESS, 0, nice)
+                autogroup = Path("/proc/self/autogroup")
+                if os.getsid(0) == os.getpid() and autogroup.exists():
+                    autogroup.write_text(str(nice))
+            if realtime_priority:
+                os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(realtime_priority))
+        except OSError as exc:
+            self.get_logger().warn(f"could not raise the scheduling priority ({exc.strerror}): the DAQ loop may be "
+                                   "starved and underflow on a busy machine")
 
     # --- commands --------------------------------------------------------------------------
     def on_heartbeat(self, _msg: Empty) -> None:
@@ -172,8 +219,14 @@ class ShakerNode(Node):
         return float(self.controller.config.ceiling.gamma_max_g(f_hz))
 
     def on_stop(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
-        with self._lock:
-            resp.success, resp.message = self.controller.stop()
+        """Without the lock (the DAQ loop holds it while it waits for a block): the next block tapers."""
+        within_s = self.controller.config.operator_stop_s
+        self.controller.request_stop(within_s)
+        state = self.controller.state
+        resp.success = True
+        resp.message = (f"stopping: the drive ramps to zero over {within_s:g} s from the next block"
+                        if state in (ShakerState.RAMPING, ShakerState.HOLDING) else f"nothing to stop ({state.value})")
+        self.get_logger().info(f"shaker/stop: {resp.message}")
         return resp
 
     def on_reset_fault(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
@@ -187,9 +240,15 @@ class ShakerNode(Node):
         with self._lock:
             rec = self.controller.step()
             blk = self.controller.last_block
-            g = self.controller.config.calibration.to_g(blk.samples_v) if blk is not None else None
+        self._publish(rec, blk)
+
+    def _publish(self, rec: StatusRecord, blk) -> None:
+        """Publish one update's state and batch its raw samples."""
+        g = self.controller.config.calibration.to_g(blk.samples_v) if blk is not None else None
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.v["frame_id"])
         self.pub_state.publish(state_message(rec, header, self._ceiling_g(rec.frequency_hz), self.v["backend"]))
+        if rec.state is ShakerState.FAULT and (self.last is None or self.last.state is not ShakerState.FAULT):
+            self.get_logger().error(f"FAULT {rec.fault.value} at t={rec.t_s:.3f} s: {rec.fault_reason}")
         self.last, self.updates = rec, self.updates + 1
         if g is not None:
             self._batch_accel(blk.start_sample, g, blk, header, rec.frequency_hz)
@@ -227,8 +286,24 @@ class ShakerNode(Node):
         self._accel, self._drive, self._accel_start = [], [], None
 
     def _hardware_loop(self) -> None:
+        """Step the DAQ as fast as its sample clock delivers blocks; another thread publishes, so that a slow
+        DDS write never delays the next drive block (an underflow would halt the output)."""
         while not self._stop.is_set():
-            self.step()
+            with self._lock:
+                rec = self.controller.step()
+                blk = self.controller.last_block
+            try:
+                self._outbox.put_nowait((rec, blk))
+            except queue.Full:
+                self.unpublished += 1
+
+    def _publish_loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                rec, blk = self._outbox.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            self._publish(rec, blk)
 
     def publish_diagnostics(self) -> None:
         rec = self.last
@@ -242,7 +317,8 @@ class ShakerNode(Node):
             level, text = DIAG_OK, rec.state.value
         values = {"state": rec.state.value, "frequency_hz": rec.frequency_hz, "gamma_set_g": rec.gamma_set_g,
                   "gamma_meas_g": rec.gamma_meas_g, "drive_v": rec.drive_v, "rocking": rec.rocking,
-                  "updates": self.updates, "backend": self.v["backend"]}
+                  "updates": self.updates, "backend": self.v["backend"],
+                  "unpublished_updates": getattr(self, "unpublished", 0)}
         arr = DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()))
         arr.status.append(diagnostic_status(f"{self.get_name()}: shaker", self.v["backend"], level, text, values))
         self.pub_diag.publish(arr)

@@ -10,9 +10,14 @@ line printed is the session directory.
 The run owns its ROS graph (:mod:`spinner_lab.isolation`): it claims a domain before
 anything starts (refusing, with the nodes named, one that another lab graph uses),
 every node inherits it, and a foreign publisher on a recorded topic is flagged
-while running (:mod:`spinner_lab.graph_watch`). Exit status: 0 a complete run,
-1 an incomplete one (a node died, a signal, no clock), 2 refused before starting,
-3 complete but a node outside the run published on a recorded topic.
+while running (:mod:`spinner_lab.graph_watch`). A hardware run first runs the rig's
+preflight (``spinner-lab check``; :mod:`spinner_lab.preflight`) and starts nothing on a
+FAIL; the session's ``run.yaml`` names its devices and which were emulated. While it
+runs, the interlocks (:mod:`spinner_lab.interlocks`: shaker FAULT, a spinner LOST too
+long, a foreign publisher, the disk nearly full) stop the drive and the run and say why
+(``interlock.yaml``). Exit status: 0 a complete run, 1 an incomplete one (a node died, a
+signal, no clock, a failed preflight), 2 refused before starting, 3 complete but a node
+outside the run published on a recorded topic, 4 stopped by an interlock.
 """
 
 from __future__ import annotations
@@ -25,10 +30,13 @@ from datetime import datetime
 from pathlib import Path
 
 import yaml
+from spinner_common.checks import CheckOptions, CheckResult, format_table
 from spinner_common.verbs import CliError, Verb
 
 from spinner_lab import __version__
+from spinner_lab.interlocks import Interlocks
 from spinner_lab.isolation import DomainClaim, RunGraph, choose_graph, ros_environment, write_graph_record
+from spinner_lab.preflight import run_checks, session_devices
 from spinner_lab.run_config import RunConfig, from_dict, load
 from spinner_lab.run_nodes import process_specs, resolve_executables
 from spinner_lab.supervisor import Supervisor
@@ -39,6 +47,7 @@ last frames still get measured and recorded."""
 
 EXIT_INCOMPLETE = 1
 EXIT_FOREIGN_PUBLISHERS = 3
+EXIT_INTERLOCK = 4
 
 
 def default_session_dir(cfg: RunConfig) -> Path:
@@ -66,33 +75,41 @@ def claim_run_graph(cfg: RunConfig, note: str) -> tuple[RunGraph, DomainClaim]:
     return choose_graph(cfg.ros, cfg.mode, probe_domain, note)
 
 
-def _write_session_description(session: Path, cfg: RunConfig, graph: RunGraph | None = None) -> None:
-    description = {"software_version": __version__, "python": sys.version.split()[0], "run": cfg.to_dict()}
+def _write_session_description(session: Path, cfg: RunConfig, graph: RunGraph | None = None,
+                               preflight: list[CheckResult] | None = None) -> None:
+    description = {"software_version": __version__, "python": sys.version.split()[0], "run": cfg.to_dict(),
+                   **session_devices(cfg, preflight or [])}
     if graph is not None:
         description["ros_graph"] = graph.to_dict()  # the domain used (also in graph.yaml)
     (session / "run.yaml").write_text(yaml.safe_dump(description, sort_keys=False))
 
 
-def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0, graph: RunGraph | None = None) -> int:
-    """Run the whole session on ``graph`` (claimed here if None); the exit status (module doc)."""
+def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0, graph: RunGraph | None = None,
+                preflight: list[CheckResult] | None = None) -> int:
+    """Run the whole session on ``graph`` (claimed here if None); the exit status (module doc).
+
+    ``preflight``: the rows of the checks run before (they name the devices the session records).
+    """
     claim = None
     if graph is None:
         graph, claim = claim_run_graph(cfg, str(session))
     try:
         with ros_environment(graph):
-            return _run_on_graph(cfg, session, graph, start_timeout_s)
+            return _run_on_graph(cfg, session, graph, start_timeout_s, preflight or [])
     finally:
         if claim is not None:
             claim.release()
 
 
-def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_s: float) -> int:
+def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_s: float,
+                  preflight: list[CheckResult]) -> int:
     from tqdm import tqdm
 
     from spinner_lab.graph_watch import MONITOR_NODE, RunMonitor, recorded_topic_filter
+    from spinner_lab.run_interlocks import InterlockWatch, write_trip
 
     session.mkdir(parents=True, exist_ok=True)
-    _write_session_description(session, cfg, graph)
+    _write_session_description(session, cfg, graph, preflight)
     specs = process_specs(cfg, session)
     run_nodes = [spec.name for spec in specs]
     node_names = [f"/{name}" for name in [*run_nodes, MONITOR_NODE]]
@@ -117,6 +134,7 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
         watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, recorded_topic_filter(cfg.record.topics,
                                                                                       cfg.record.exclude))
         started = time.monotonic()
+        locks = InterlockWatch(watcher.node, Interlocks(cfg.interlocks), started)
         unit = "sim s" if cfg.mode == "sim" else "s"
         with tqdm(total=round(total_s, 1), unit=unit, desc=f"run {cfg.name}", file=sys.stderr, mininterval=0.5,
                   bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} {unit} [{elapsed}<{remaining}]") as bar:
@@ -136,6 +154,16 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
                     bar.write(f"spinner-lab run: WARNING: a node that is not part of the run is on its graph: "
                               f"{f.describe()}", file=sys.stderr)
                     write_graph_record(session, graph, node_names, watcher.foreign(), sorted(watcher.foreign_nodes))
+                    locks.interlocks.on_foreign_publisher(f.describe(), time.monotonic() - started)
+                locks.check_disk(session)
+                trip = locks.interlocks.tripped
+                if trip is not None:
+                    answer = locks.stop_drive(watcher.elapsed_s)
+                    write_trip(session, trip, answer)
+                    bar.write(f"spinner-lab run: INTERLOCK {trip.name}: {trip.reason}; drive stopped ({answer}); "
+                              "stopping the run.", file=sys.stderr)
+                    status = EXIT_INTERLOCK
+                    break
                 if elapsed is None:
                     if time.monotonic() - started > start_timeout_s:
                         print(f"spinner-lab run: no simulated clock after {start_timeout_s:.0f} s; stopping.",
@@ -179,6 +207,8 @@ class RunVerb(Verb):
         parser.add_argument("--duration-s", type=float, help="override the run's duration (simulated s in sim mode)")
         parser.add_argument("--no-analysis", action="store_true", help="skip the analysis after the run")
         parser.add_argument("--view", action="store_true", help="also serve the live Foxglove view (prints its URL)")
+        parser.add_argument("--max-age-days", type=float, default=30.0,
+                            help="hardware: oldest acceptable commissioning/calibration file (days)")
 
     def main(self, args: argparse.Namespace) -> int:
         try:
@@ -191,15 +221,26 @@ class RunVerb(Verb):
             if session.exists() and any(session.iterdir()):
                 raise CliError(f"session directory {session} exists and is not empty")
             resolve_executables(cfg)  # a missing executable fails before anything starts
+        except (ValueError, FileNotFoundError) as exc:
+            raise CliError(str(exc)) from None
+        preflight = []
+        if cfg.mode == "hardware":  # the rig's preflight first (spinner-lab check): nothing starts on a FAIL
+            preflight = run_checks(cfg, CheckOptions(max_age_days=args.max_age_days))
+            print(format_table(preflight), file=sys.stderr)
+            failed = [r.item for r in preflight if not r.ok]
+            if failed:
+                print(f"spinner-lab run: preflight failed ({', '.join(failed)}); nothing started.", file=sys.stderr)
+                return EXIT_INCOMPLETE
+        try:
             graph, claim = claim_run_graph(cfg, str(session))  # GraphBusy names what is in the way
-        except (ValueError, FileNotFoundError) as exc:  # GraphBusy is a ValueError
+        except ValueError as exc:  # GraphBusy is a ValueError
             raise CliError(str(exc)) from None
         if cfg.view.enabled:
             print(f"spinner-lab run: live view at {cfg.view.url} (Foxglove: Open connection > Foxglove WebSocket)",
                   flush=True)
         try:
             session = session if args.out else create_unique_dir(session)
-            status = run_session(cfg, session, graph=graph)
+            status = run_session(cfg, session, graph=graph, preflight=preflight)
         finally:
             claim.release()
         if status in (0, EXIT_FOREIGN_PUBLISHERS) and not args.no_analysis:

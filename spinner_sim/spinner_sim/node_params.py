@@ -30,7 +30,8 @@ PARAMS = [
     ParamSpec("publish_clock", False, "publish the simulated time on /clock (for use_sim_time graphs)"),
     ParamSpec("start_delay_s", 0.0, "wall seconds to wait before the simulated clock starts", 0.0, 600.0),
     ParamSpec("wait_for_subscribers", [""], "topics that must each have a subscriber (e.g. the recorder's, the "
-              "tracker's) before the simulated clock starts, so that nothing of the run is missed"),
+              "tracker's) before the simulated clock starts, so that nothing of the run is missed; TOPIC@NODE: a "
+              "subscriber of that node name"),
     ParamSpec("wait_timeout_s", 60.0, "start anyway after this long waiting for subscribers, s", 0.0, 3600.0),
     ParamSpec("clock_step_s", 0.05, "simulated time between clock messages and model steps, s", 0.001, 1.0),
     ParamSpec("frame_rate_hz", 3.0, "camera frame rate (model mode: state rate), Hz", 0.01, 200.0),

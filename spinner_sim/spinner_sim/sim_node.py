@@ -132,9 +132,11 @@ class SimNode(Node):
 
     # --- the simulation loop ------------------------------------------------------------
     def _subscribed_by_others(self, topic: str) -> bool:
-        """Whether a node other than this one subscribes to ``topic``."""
+        """Whether a node other than this one subscribes to ``topic`` (``topic@node``: that node does)."""
+        topic, _, node = topic.partition("@")
         name = self.resolve_topic_name(topic)
         return any((i.node_name, i.node_namespace) != (self.get_name(), self.get_namespace())
+                   and (not node or i.node_name == node)
                    for i in self.get_subscriptions_info_by_topic(name))
 
     def _ready(self) -> bool:

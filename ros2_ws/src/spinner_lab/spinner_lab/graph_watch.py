@@ -236,14 +236,3 @@ class RunMonitor:
         self._executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         self._context.try_shutdown()
-
-
-def recorded_topic_filter(topics: str | tuple[str, ...], exclude: tuple[str, ...]) -> Callable[[str], bool]:
-    """Whether the run's recorder records a topic: the recorder's own selection rule."""
-    from spinner_lab.recorder import compile_excludes
-
-    if topics != "all":
-        wanted = {t if t.startswith("/") else f"/{t}" for t in topics}
-        return wanted.__contains__
-    excludes = compile_excludes(list(exclude))
-    return lambda topic: not any(e.search(topic) for e in excludes)

@@ -89,7 +89,7 @@ def run_session(cfg: RunConfig, session: Path, start_timeout_s: float = 60.0, gr
 def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_s: float) -> int:
     from tqdm import tqdm
 
-    from spinner_lab.graph_watch import MONITOR_NODE, RunMonitor, recorded_topic_filter
+    from spinner_lab.graph_watch import MONITOR_NODE, RunMonitor
 
     session.mkdir(parents=True, exist_ok=True)
     _write_session_description(session, cfg, graph)
@@ -114,8 +114,7 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
     try:
         for spec in specs:
             supervisor.start(spec)
-        watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, recorded_topic_filter(cfg.record.topics,
-                                                                                      cfg.record.exclude))
+        watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, cfg.record.records)
         started = time.monotonic()
         unit = "sim s" if cfg.mode == "sim" else "s"
         with tqdm(total=round(total_s, 1), unit=unit, desc=f"run {cfg.name}", file=sys.stderr, mininterval=0.5,

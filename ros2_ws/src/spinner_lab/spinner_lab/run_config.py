@@ -61,6 +61,12 @@ class RecordSpec:
     topics: str | tuple[str, ...] = "all"
     exclude: tuple[str, ...] = ()
 
+    def records(self, topic: str) -> bool:
+        """Whether the recorder records ``topic`` (absolute name): the recorder's own selection rule."""
+        if self.topics != "all":
+            return topic in {t if t.startswith("/") else f"/{t}" for t in self.topics}
+        return not any(re.search(pattern, topic) for pattern in self.exclude if pattern)
+
 
 @dataclass(frozen=True)
 class RunConfig:

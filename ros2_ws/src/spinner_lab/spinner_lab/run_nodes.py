@@ -67,10 +67,21 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "publish_clock": True,
             "start_delay_s": START_DELAY_S,
             # the recorder and the tracker must be listening before the first frame
-            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel", "sync/state",
-                                     *(["camera/image_raw", "camera/camera_info"] if cfg.measures_frames else [])],
+            "wait_for_subscribers": start_subscribers(cfg),
         })
     return nodes
+
+
+def start_subscribers(cfg: RunConfig) -> list[str]:
+    """What the simulator waits for before its clock starts: ``topic@node`` (the sync monitor and the view
+    bridge also subscribe, so "anybody" is not enough), the recorder's only for the topics it records."""
+    recorded = ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel", "sync/state",
+                *(["camera/camera_info", "camera/image_raw", "camera/image_raw/compressed"] if cfg.measures_frames
+                  else [])]
+    published = set(recorded) - ({"camera/image_raw/compressed"} if not cfg.sim_params.get("publish_compressed")
+                                 else set())
+    waits = [f"{t}@recorder" for t in recorded if t in published and cfg.record.records(f"/{t}")]
+    return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else [])
 
 
 HEARTBEAT_TIMEOUT_S = 0.3

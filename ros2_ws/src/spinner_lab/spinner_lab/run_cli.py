@@ -105,7 +105,7 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
                   preflight: list[CheckResult]) -> int:
     from tqdm import tqdm
 
-    from spinner_lab.graph_watch import MONITOR_NODE, RunMonitor, recorded_topic_filter
+    from spinner_lab.graph_watch import MONITOR_NODE, RunMonitor
     from spinner_lab.run_interlocks import InterlockWatch, write_trip
 
     session.mkdir(parents=True, exist_ok=True)
@@ -131,8 +131,7 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
     try:
         for spec in specs:
             supervisor.start(spec)
-        watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, recorded_topic_filter(cfg.record.topics,
-                                                                                      cfg.record.exclude))
+        watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, cfg.record.records)
         started = time.monotonic()
         locks = InterlockWatch(watcher.node, Interlocks(cfg.interlocks), started)
         unit = "sim s" if cfg.mode == "sim" else "s"

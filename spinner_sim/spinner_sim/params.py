@@ -33,6 +33,12 @@ __all__ = ["DESIGNS"]  # the designs are the shipped outlines' (spinner_sim.outl
 METHODS = ("RK45", "DOP853")
 """Dormand-Prince integrators of scipy.integrate.solve_ivp offered here."""
 
+TORQUE_METHODS = ("direct", "map")
+"""How the wave torques are evaluated: point-pair sums, or periodic maps of fixed pairs (dynamics.SpinnerModel)."""
+
+DEFAULT_MAP_REL_TOL = 1e-9
+"""Error target of a torque map, measured against its samples, relative to max|tau| (pair_map)."""
+
 # Reference values (paper Appendix A/B and MODEL_NOTES.md "Units and parameters"); the fluid's
 # and alpha live with the wave force (wave_force.RHO_G_MM3, SIGMA_G_S2, MU_G_MM_S, G_MM_S2, ALPHA).
 REF_F_HZ = 90.0

@@ -1,10 +1,11 @@
 """spinner_sim node: the simulated rig, publishing exactly what the hardware publishes.
 
-Topics (relative names): publishes ``camera/image_raw`` (sensor_msgs/Image mono8),
-``camera/image_raw/compressed`` (PNG, optional), ``camera/camera_info`` (camera
-mode), ``spinners/state`` (model mode), ``sim/ground_truth``, ``diagnostics`` and,
-when faster than real time, ``clock``; subscribes ``shaker/state``; service
-``sim/reset``. All model and rendering logic is in :mod:`spinner_sim.rig` and
+Topics (relative names, moved by a namespace): publishes ``camera/image_raw``
+(sensor_msgs/Image mono8), ``camera/image_raw/compressed`` (PNG, optional),
+``camera/camera_info`` (camera mode), ``spinners/state`` (model mode),
+``sim/ground_truth``, ``diagnostics`` and, when faster than real time, ``/clock``
+(absolute, where rclpy's time source listens, so a namespace does not move it);
+subscribes ``shaker/state``; service ``sim/reset``. All model and rendering logic is in :mod:`spinner_sim.rig` and
 :mod:`spinner_sim.render`; this module only translates to and from ROS.
 
 Time: simulated time starts at the wall-clock time the node started (so recordings
@@ -54,7 +55,8 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("spinner_sim")
         self.v = declare_parameters(self, PARAMS)
-        self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]))
+        self.rig = SimRig(rig_params(self.v), DriveAssumption(self.v["gamma_ref_g"], self.v["free_speed_exponent"]),
+                          self.v["method_torques"])
         self.camera_mode = self.v["output_mode"] == "camera"
         if self.camera_mode:
             self.camera = CameraModel(width_px=self.v["width_px"], height_px=self.v["height_px"],
@@ -73,7 +75,7 @@ class SimNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.pub_clock = None
         if self.v["publish_clock"]:
-            self.pub_clock = self.create_publisher(ClockMsg, "clock", QoSProfile(
+            self.pub_clock = self.create_publisher(ClockMsg, "/clock", QoSProfile(
                 depth=DATA_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(ShakerState, "shaker/state", self.on_shaker, 10)
         self.create_service(ResetSim, "sim/reset", self.on_reset)
@@ -131,9 +133,11 @@ class SimNode(Node):
 
     # --- the simulation loop ------------------------------------------------------------
     def _subscribed_by_others(self, topic: str) -> bool:
-        """Whether a node other than this one subscribes to ``topic``."""
+        """Whether a node other than this one subscribes to ``topic`` (``topic@node``: that node does)."""
+        topic, _, node = topic.partition("@")
         name = self.resolve_topic_name(topic)
         return any((i.node_name, i.node_namespace) != (self.get_name(), self.get_namespace())
+                   and (not node or i.node_name == node)
                    for i in self.get_subscriptions_info_by_topic(name))
 
     def _ready(self) -> bool:

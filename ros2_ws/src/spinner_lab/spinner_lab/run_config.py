@@ -3,13 +3,19 @@
 See ``data/default_run.yaml`` for the shipped default (the paper's reference case) and
 every key. Units are in the key names; positions are lab-frame mm (x right, y up, seen
 from above). The run owns the top-level keys ``name``, ``mode``, ``duration_s``,
-``settle_s`` and ``record``; every other section belongs to the node package that reads
+``settle_s``, ``record`` and ``ros`` (the run's ROS graph: :mod:`spinner_lab.isolation`);
+every other section belongs to the node package that reads
 it, which turns it into its node's parameters and checks them against the ParamSpecs the
 node declares (``<package>.run_section``):
 
 - ``drive``, ``shaker``: :func:`shaker_bridge.run_section.shaker_parameters`
 - ``spinners``, ``sim``, ``camera``, ``real_time_factor``: :func:`spinner_sim.run_section.sim_parameters`
 - ``tracker``: :func:`spinner_tracker.run_section.tracker_parameters`
+
+The run also owns ``rig`` (the path of a rig description, :mod:`spinner_common.rig`,
+relative to the run description: its ``shaker``, ``camera`` and ``tracker`` sections are
+the base of the run's, and its ``name`` and ``fluid`` are recorded), ``fluid`` and
+``interlocks`` (:mod:`spinner_lab.interlocks`).
 
 An invalid description raises :class:`~spinner_common.params.ConfigError` holding every
 problem found, one line each (key, value and range). A session's ``run.yaml`` (written by
@@ -27,8 +33,12 @@ from typing import Any
 
 import yaml
 from spinner_common.params import ConfigError, ParamSpec, checked_value
+from spinner_common.rig import apply_rig, fluid_problems
+from spinner_sim.outlines import outline_file
 
 from shaker_bridge import run_section as shaker_section
+from spinner_lab.interlocks import InterlockSpec
+from spinner_lab.isolation import RosSpec, parse_ros_section
 from spinner_lab.live.view_spec import ViewSpec
 from spinner_sim import run_section as sim_section
 from spinner_tracker import run_section as tracker_section
@@ -44,7 +54,10 @@ RUN_PARAMS = (
 """The run's own top-level keys (besides ``record``)."""
 
 NODE_SECTIONS = (*shaker_section.SECTIONS, *sim_section.SECTIONS, *tracker_section.SECTIONS)
-TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", "view", *NODE_SECTIONS)
+RIG_SECTIONS = ("shaker", "camera", "tracker")
+"""The sections a rig description may hold (besides its name and fluid)."""
+RUN_OWNED = ("rig", "fluid", "interlocks")
+TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", "ros", "view", *RUN_OWNED, *NODE_SECTIONS)
 
 
 def default_run_path() -> Path:
@@ -58,6 +71,12 @@ class RecordSpec:
 
     topics: str | tuple[str, ...] = "all"
     exclude: tuple[str, ...] = ()
+
+    def records(self, topic: str) -> bool:
+        """Whether the recorder records ``topic`` (absolute name): the recorder's own selection rule."""
+        if self.topics != "all":
+            return topic in {t if t.startswith("/") else f"/{t}" for t in self.topics}
+        return not any(re.search(pattern, topic) for pattern in self.exclude if pattern)
 
 
 @dataclass(frozen=True)
@@ -74,10 +93,12 @@ class RunConfig:
     duration_s: float = 198.4
     settle_s: float = 0.0
     record: RecordSpec = field(default_factory=RecordSpec)
+    interlocks: InterlockSpec = field(default_factory=InterlockSpec)
     description: dict[str, Any] = field(default_factory=dict)
     shaker_params: dict[str, Any] = field(default_factory=dict)
     sim_params: dict[str, Any] = field(default_factory=dict)
     tracker_params: dict[str, Any] = field(default_factory=dict)
+    ros: RosSpec = field(default_factory=RosSpec)
     view: ViewSpec = field(default_factory=ViewSpec)
 
     @property
@@ -92,6 +113,8 @@ class RunConfig:
                 **self.description,
                 "record": {"topics": rec.topics if isinstance(rec.topics, str) else list(rec.topics),
                            "exclude": list(rec.exclude)},
+                "ros": {"domain_id": self.ros.domain_id, "discovery_range": self.ros.discovery_range,
+                        "static_peers": list(self.ros.static_peers)},
                 "view": {"enabled": self.view.enabled, "host": self.view.host, "port": self.view.port}}
 
 
@@ -119,10 +142,17 @@ def _record(raw: Any, problems: list[str]) -> RecordSpec:
     return RecordSpec(topics=topics if topics == "all" else tuple(topics), exclude=tuple(exclude))
 
 
-def from_dict(raw: Any) -> RunConfig:
-    """Validate a parsed run description; ConfigError with every problem found, one line each."""
+def from_dict(raw: Any, base_dir: Path | None = None) -> RunConfig:
+    """Validate a parsed run description; ConfigError with every problem found, one line each.
+
+    A ``rig`` path is read relative to ``base_dir`` (default: the working directory).
+    """
     if not isinstance(raw, Mapping):
         raise ConfigError([f"a run description must be a mapping, got {type(raw).__name__}"])
+    try:
+        raw = apply_rig(raw, base_dir or Path.cwd(), RIG_SECTIONS)
+    except ValueError as exc:
+        raise ConfigError([f"rig: {exc}"]) from None
     problems = [f"{key}: unknown key (known: {', '.join(TOP_LEVEL_KEYS)})" for key in raw if key not in TOP_LEVEL_KEYS]
     own: dict[str, Any] = {}
     for spec in RUN_PARAMS:
@@ -130,12 +160,20 @@ def from_dict(raw: Any) -> RunConfig:
         problems += [problem] if problem else []
         own[spec.name] = spec.default if problem else value
     record = _record(raw.get("record"), problems)
+    interlocks, found = InterlockSpec.from_section(raw.get("interlocks"), own["mode"])
+    problems += found + fluid_problems(raw.get("fluid"))
+    try:
+        ros = parse_ros_section(raw.get("ros"))
+    except ValueError as exc:
+        problems.append(str(exc))
+        ros = RosSpec()
     try:
         view = ViewSpec.from_dict(raw.get("view"))
     except ValueError as exc:
         problems.append(str(exc))
         view = ViewSpec()
-    description = {k: v for k, v in raw.items() if k in NODE_SECTIONS}
+    description = {k: v for k, v in raw.items() if k in NODE_SECTIONS or k in RUN_OWNED}
+    description["interlocks"] = interlocks.to_dict()
     try:
         description["spinners"] = sim_section.spinners_of(raw)
     except ConfigError as exc:
@@ -149,11 +187,14 @@ def from_dict(raw: Any) -> RunConfig:
             node_params[name] = reader(checked)
         except ConfigError as exc:
             problems += exc.problems
+    if own["mode"] == "hardware" and "tracker" in node_params:  # the designs' outlines: the tracker's reference
+        node_params["tracker"]["outline_paths"] = [str(outline_file(s["design"])) for s in description["spinners"]]
     if problems:
         raise ConfigError(problems)
     return RunConfig(name=own["name"], mode=own["mode"], duration_s=own["duration_s"], settle_s=own["settle_s"],
-                     record=record, description=description, shaker_params=node_params["shaker"],
-                     sim_params=node_params["sim"], tracker_params=node_params["tracker"], view=view)
+                     record=record, interlocks=interlocks, description=description,
+                     shaker_params=node_params["shaker"], sim_params=node_params["sim"],
+                     tracker_params=node_params["tracker"], ros=ros, view=view)
 
 
 def load(path: Path | None = None) -> RunConfig:
@@ -165,7 +206,7 @@ def load(path: Path | None = None) -> RunConfig:
         raise ValueError(f"cannot read run description {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise ValueError(f"run description {path} is not valid YAML: {exc}") from None
-    return from_dict(raw or {})
+    return from_dict(raw or {}, path.parent)
 
 
 def session_description(run_yaml: Mapping[str, Any]) -> dict[str, Any]:

@@ -67,10 +67,47 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "publish_clock": True,
             "start_delay_s": START_DELAY_S,
             # the recorder and the tracker must be listening before the first frame
-            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel", "sync/state",
-                                     *(["camera/image_raw", "camera/camera_info"] if cfg.measures_frames else [])],
+            "wait_for_subscribers": start_subscribers(cfg),
         })
     return nodes
+
+
+def start_subscribers(cfg: RunConfig) -> list[str]:
+    """What the simulator waits for before its clock starts: ``topic@node`` (the sync monitor and the view
+    bridge also subscribe, so "anybody" is not enough), the recorder's only for the topics it records."""
+    recorded = ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel", "sync/state",
+                *(["camera/camera_info", "camera/image_raw", "camera/image_raw/compressed"] if cfg.measures_frames
+                  else [])]
+    published = set(recorded) - ({"camera/image_raw/compressed"} if not cfg.sim_params.get("publish_compressed")
+                                 else set())
+    waits = [f"{t}@recorder" for t in recorded if t in published and cfg.record.records(f"/{t}")]
+    return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else [])
+
+
+HEARTBEAT_TIMEOUT_S = 0.3
+"""Wall seconds without the run's heartbeat after which the shaker on the rig cuts its drive (abort taper
+0.02 s and one block of DAQ latency later it is at zero: within 0.5 s of the last heartbeat)."""
+
+SIM_HEARTBEAT_TIMEOUT_S = 2.0
+"""The same in simulation, in wall-equivalent seconds: nothing physical is driven there, and a loaded
+machine (seen: 0.3 s gaps with the load average at 15 on 2 cores) must not fault a run."""
+
+
+def supervised_parameters(name: str, cfg: RunConfig) -> dict[str, Any]:
+    """Parameters a run adds to a node because the run supervises it.
+
+    The shaker takes the supervisor's ``shaker/heartbeat``: it starts its drive at the first
+    one and cuts it after :data:`HEARTBEAT_TIMEOUT_S` without one (:data:`SIM_HEARTBEAT_TIMEOUT_S`
+    in simulation, counted on the simulated clock: times the real-time factor), unless the
+    description's ``shaker.heartbeat_timeout_s`` says otherwise.
+    """
+    if name != "shaker":
+        return {}
+    timeout_s = HEARTBEAT_TIMEOUT_S
+    if cfg.mode == "sim":
+        timeout_s = SIM_HEARTBEAT_TIMEOUT_S * cfg.sim_params.get("real_time_factor", 1.0)
+    return {"autostart": False, "autostart_on_heartbeat": True,
+            "heartbeat_timeout_s": cfg.shaker_params.get("heartbeat_timeout_s") or timeout_s}  # a given one stays
 
 
 def resolve_executables(cfg: RunConfig) -> dict[str, Path]:
@@ -84,6 +121,7 @@ def process_specs(cfg: RunConfig, session_dir: Path) -> list[ProcessSpec]:
     sim_time = ["-p", "use_sim_time:=true"] if cfg.mode == "sim" else []
     executables = resolve_executables(cfg)
     for name, (_package, _executable, params) in node_parameters(cfg).items():
+        params = {**params, **supervised_parameters(name, cfg)}
         node_name = f"{name}"
         pfile = write_params(session_dir / "params" / f"{name}.yaml", node_name, params)
         argv = [str(executables[name])]

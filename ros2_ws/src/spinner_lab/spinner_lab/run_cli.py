@@ -158,10 +158,10 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
                 locks.check_disk(session)
                 trip = locks.interlocks.tripped
                 if trip is not None:
-                    answer = locks.stop_drive(watcher.elapsed_s)
-                    write_trip(session, trip, answer)
-                    bar.write(f"spinner-lab run: INTERLOCK {trip.name}: {trip.reason}; drive stopped ({answer}); "
-                              "stopping the run.", file=sys.stderr)
+                    answer, at_zero = locks.stop_drive(watcher.elapsed_s)
+                    write_trip(session, trip, answer, at_zero)
+                    bar.write(f"spinner-lab run: INTERLOCK {trip.name}: {trip.reason}; shaker/stop: {answer}"
+                              f"{' (drive at zero)' if at_zero else ''}; stopping the run.", file=sys.stderr)
                     status = EXIT_INTERLOCK
                     break
                 if elapsed is None:

@@ -1,8 +1,9 @@
 """``spinner-lab stop``: from any shell, bring every shaker on the ROS domain(s) to zero drive now.
 
 Finds every ``shaker/stop`` service (std_srvs/Trigger, in any namespace unless
-``--namespace`` names some) on this shell's ROS domain (``ROS_DOMAIN_ID``, else 0) or
-on the domains given with ``--domain-id``, and calls each as soon as it is
+``--namespace`` names some) on this shell's ROS domain (``ROS_DOMAIN_ID``, else 0) and
+on every domain a live run of this machine has claimed (:mod:`spinner_lab.isolation`),
+or on the domains given with ``--domain-id``, and calls each as soon as it is
 discovered. The shaker node then ramps its drive to zero over its
 ``operator_stop_s`` starting with the next DAQ block (zero within 0.2 s of the
 request). Prints one line per shaker with the wall time the request was sent; exits
@@ -12,14 +13,28 @@ request). Prints one line per shaker with the wall time the request was sent; ex
 from __future__ import annotations
 
 import argparse
-import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 
+import psutil
 from spinner_common.verbs import CliError, Verb
+
+from spinner_lab.isolation import DomainClaim, claim_dir, environment_domain
 
 STOP_SERVICE = "shaker/stop"
 GRACE_S = 0.3
 """After the first shaker is found, how long to keep looking for more (s)."""
+
+
+def claimed_domains() -> list[int]:
+    """The domains that live runs of this machine hold (their claim files name a running process)."""
+    out = []
+    for path in sorted(claim_dir().glob("domain-*.lock")):
+        domain = path.stem.removeprefix("domain-")
+        pid = DomainClaim.holder(int(domain)).split(" ", 1)[0] if domain.isdigit() else ""
+        if pid.isdigit() and psutil.pid_exists(int(pid)):
+            out.append(int(domain))
+    return out
 
 
 def _matches(name: str, namespaces: list[str]) -> bool:
@@ -76,7 +91,8 @@ class StopVerb(Verb):
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--domain-id", type=int, action="append", default=[],
-                            help="ROS domain to stop shakers on (repeatable; default: $ROS_DOMAIN_ID, else 0)")
+                            help="ROS domain to stop shakers on (repeatable; default: $ROS_DOMAIN_ID, else 0, "
+                                 "and every domain a live run of this machine holds)")
         parser.add_argument("--namespace", action="append", default=[],
                             help="only the shaker in this namespace, e.g. /rig2 (repeatable; default: all)")
         parser.add_argument("--timeout-s", type=float, default=5.0, help="how long to look for a shaker (s)")
@@ -84,11 +100,12 @@ class StopVerb(Verb):
     def main(self, args: argparse.Namespace) -> int:
         if not args.timeout_s > 0:
             raise CliError(f"--timeout-s must be > 0, got {args.timeout_s}")
-        domains = args.domain_id or [int(os.environ.get("ROS_DOMAIN_ID") or 0)]
+        domains = args.domain_id or list(dict.fromkeys([environment_domain(), *claimed_domains()]))
         namespaces = ["/" + ns.strip("/") if ns.strip("/") else "/" for ns in args.namespace]
         answered = 0
-        for domain in domains:
-            results = stop_on_domain(domain, namespaces, args.timeout_s)
+        with ThreadPoolExecutor(max_workers=len(domains)) as pool:  # every domain at once: none waits for another
+            found = list(pool.map(lambda d: stop_on_domain(d, namespaces, args.timeout_s), domains))
+        for domain, results in zip(domains, found, strict=True):
             for name, ok, message in results:
                 print(f"stop: {name} (domain {domain}): {'OK' if ok else 'FAILED'}: {message}")
             if not any(ok for _, ok, _ in results):

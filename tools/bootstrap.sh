@@ -19,6 +19,11 @@ command -v "$PYTHON_BIN" >/dev/null 2>&1 || PYTHON_BIN=python3
 step=""
 fail() { echo "bootstrap: step '$step' failed: $*" >&2; exit 1; }
 
+# One set-up at a time per checkout (two `make run` started together): the second waits.
+mkdir -p "$WS/log"
+exec 9>"$WS/log/.bootstrap.lock"
+flock 9 || fail "cannot lock $WS/log/.bootstrap.lock"
+
 
 hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -d' ' -f1; }
 stamp_ok() { [ -f "$STAMPS/$1" ] && [ "$(cat "$STAMPS/$1")" = "$2" ]; }
@@ -35,6 +40,19 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 "$PYTHON_BIN" -c 'import sys; assert sys.version_info[:2] == (3, 11), sys.version' 2>/dev/null \
   || fail "ROS 2 Jazzy wheels need CPython 3.11; '$PYTHON_BIN' is $("$PYTHON_BIN" --version 2>&1)"
+
+step="chromium"
+# Debian's chromium: the report test opens analysis/report.html in it (headless). Root-only apt step.
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "bootstrap: installing Debian's chromium (the report test opens analysis/report.html in it)"
+    { apt-get install -y -qq chromium >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq chromium >/dev/null; }; } \
+      || fail "apt-get could not install chromium"
+  else
+    echo "bootstrap: chromium is not installed and this is not root: skipped; run 'sudo apt-get install chromium'" \
+         "(the report test fails without it)"
+  fi
+fi
 
 step="virtual environment"
 if [ ! -x "$VENV/bin/python" ]; then
@@ -94,5 +112,7 @@ if [ ! -f "$WS/install/.bootstrap_stamp" ] || [ "$(cat "$WS/install/.bootstrap_s
   ) || fail "colcon build failed (full log: ros2_ws/log/bootstrap_colcon.log)"
   echo "$ws_hash" > "$WS/install/.bootstrap_stamp"
 fi
+step="camera packages (optional)"
+"$ROOT/tools/setup_camera.sh"   # warns and goes on when it cannot install (make camera-setup is the strict form)
 step=""
 echo "bootstrap: ready. In a shell: source ros2_ws/install/setup.bash"

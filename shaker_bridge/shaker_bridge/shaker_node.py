@@ -3,14 +3,23 @@
 Publishes ``shaker/state`` (ShakerState, every control update: 20 Hz with the
 default 0.05 s blocks), ``shaker/accel`` (AccelBlock, raw calibrated samples in
 0.1 s batches) and ``diagnostics`` (1 Hz); services ``shaker/set_drive``
-(SetDrive, validated: refused with the reason), ``shaker/stop`` and
+(SetDrive, validated: refused with the reason), ``shaker/stop`` (the drive
+ramps to zero over ``operator_stop_s``, from the next block written) and
 ``shaker/reset_fault`` (std_srvs/Trigger); subscribes ``shaker/heartbeat``
 (std_msgs/Empty): with ``heartbeat_timeout_s`` > 0 the drive is cut when neither a
-heartbeat nor a command arrives in time (loss of the ROS side).
+heartbeat nor a command arrives in time (loss of the ROS side). A supervised run sets
+``autostart_on_heartbeat``: the drive ramps up at the first heartbeat, not before.
+With the sim backend on simulated time a heartbeat counts at the node clock's time
+when it is handled, so a node that falls behind and catches up in one go does not
+see a gap that its supervisor never left.
 
-Timing: the ``sim`` backend is stepped by a timer on the node clock, so with
-``use_sim_time`` it runs on the simulated clock, as fast as that goes. A hardware
-backend is stepped by its own thread, paced by the DAQ's sample clock; if the
+The backend is any registered in the entry-point group ``spinner_lab.shaker_backends``
+(parameter ``backend``); its own parameters (``ShakerBackend.PARAMS``) are declared
+beside the node's (:mod:`shaker_bridge.node_params`).
+
+Timing: a simulated plant (``paced_by_node_clock``, e.g. ``sim``) is stepped by a timer
+on the node clock, so with ``use_sim_time`` it runs on the simulated clock, as fast as
+that goes. A hardware backend is stepped by its own thread, paced by the DAQ's sample clock; if the
 process dies, the DAQ halts on underflow (no regeneration) and the output idles at
 zero volts. All control logic is in :mod:`shaker_bridge.controller`.
 """
@@ -18,9 +27,11 @@ zero volts. All control logic is in :mod:`shaker_bridge.controller`.
 from __future__ import annotations
 
 import math
+import os
+import queue
 import threading
 from array import array
-from typing import Any
+from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -30,7 +41,6 @@ from spinner_common.node_utils import (
     DIAG_ERROR,
     DIAG_OK,
     DIAG_WARN,
-    ParamSpec,
     declare_parameters,
     diagnostic_status,
     run_node,
@@ -42,13 +52,19 @@ from spinner_interfaces.msg import AccelBlock
 from spinner_interfaces.msg import ShakerState as ShakerStateMsg
 from spinner_interfaces.srv import SetDrive
 
-from .backends import make_backend
-from .cli import parse_injection
+from .backends import backend_class
+from .backends.base import BackendError
+from .commissioning_file import commissioning_problems, load_commissioning
 from .config import build_config
 from .controller import ShakerController, StatusRecord
 from .faults import FaultCode
+from .injection import parse_injection
+from .node_params import BACKEND, node_param_specs
 from .safety import DEFAULT_TABLE
 from .states import ShakerState
+
+OUTBOX_UPDATES = 200
+"""Hardware: updates waiting to be published at most (10 s of 0.05 s blocks); beyond, they are counted, dropped."""
 
 STATE_CODES = {
     ShakerState.IDLE: ShakerStateMsg.STATE_IDLE,
@@ -57,30 +73,6 @@ STATE_CODES = {
     ShakerState.STOPPING: ShakerStateMsg.STATE_STOPPING,
     ShakerState.FAULT: ShakerStateMsg.STATE_FAULT,
 }
-
-PARAMS = [
-    ParamSpec("backend", "sim", "DAQ backend: sim (simulated plant) or nidaqmx (the rig)", read_only=True),
-    ParamSpec("frequency_hz", 90.0, "drive frequency at start-up, Hz", 10.0, 500.0),
-    ParamSpec("gamma_g", 1.6, "peak acceleration set point at start-up, g", 0.0, 5.0),
-    ParamSpec("ramp_g_s", 0.2, "set-point ramp rate, g/s", 0.001, 5.0),
-    ParamSpec("autostart", False, "ramp to gamma_g at start-up (else wait for shaker/set_drive)"),
-    ParamSpec("ceiling_g", 3.0, "user ceiling on the acceleration, g (the Faraday margin may be lower)", 0.0, 10.0),
-    ParamSpec("margin", 0.85, "fraction of the Faraday threshold the ceiling stays below", 0.1, 1.0),
-    ParamSpec("faraday_table_file", "", "CSV of the fluid's Faraday threshold by frequency ('' = shipped)"),
-    ParamSpec("drive_map_file", "", "CSV drive-per-g map from a commissioning sweep ('' = sim default)"),
-    ParamSpec("calibration_v_per_g", [0.0, 0.0], "signed sensitivities of the two accelerometers, V/g "
-              "(zeros: the sim's commissioned values; required on hardware)"),
-    ParamSpec("heartbeat_timeout_s", 0.0, "cut the drive when no heartbeat or command for this long, s (0 = off)",
-              0.0, 3600.0),
-    ParamSpec("block_s", 0.05, "control block length, s (one update per block)", 0.01, 1.0),
-    ParamSpec("sample_rate_hz", 10000.0, "DAQ sample rate, Hz", 1000.0, 200000.0),
-    ParamSpec("accel_batch_s", 0.1, "length of each shaker/accel message, s", 0.01, 2.0),
-    ParamSpec("seed", 0, "seed of the simulated plant", 0, 2**31 - 1),
-    ParamSpec("device", "Dev1", "NI-DAQmx device name (nidaqmx backend)"),
-    ParamSpec("inject", [""], "sim fault injections NAME@SECONDS[:key=value,...], e.g. accel_loss@30"),
-    ParamSpec("frame_id", "shaker", "frame_id of published messages"),
-]
-
 
 def state_message(rec: StatusRecord, header: Header, ceiling_g: float, backend: str) -> ShakerStateMsg:
     """ShakerState from one controller update."""
@@ -104,23 +96,22 @@ class ShakerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("shaker_bridge")
-        v = self.v = declare_parameters(self, PARAMS)
-        kwargs: dict[str, Any] = {"block_s": v["block_s"], "sample_rate_hz": v["sample_rate_hz"]}
-        if v["backend"] == "sim":
-            kwargs["seed"] = v["seed"]
-        elif v["backend"] == "nidaqmx":
-            kwargs["device"] = v["device"]
-        self.backend = make_backend(v["backend"], **kwargs)
+        backend = declare_parameters(self, [BACKEND], complete=False)["backend"]
+        specs = node_param_specs(backend)
+        v = self.v = {"backend": backend, **declare_parameters(self, specs[1:])}
+        injections = [parse_injection(text) for text in filter(None, v["inject"])]
+        cls = backend_class(backend)
+        own = {spec.name: v[spec.name] for spec in cls.PARAMS}
+        self.backend = cls(block_s=v["block_s"], sample_rate_hz=v["sample_rate_hz"],
+                           latency_blocks=v["latency_blocks"], **own)
         calib = tuple(v["calibration_v_per_g"])
+        drive_map = v["drive_map_file"] or self._commissioned_map(v["commissioning_file"], calib)
         self.controller = ShakerController(self.backend, build_config(
             self.backend, calibration_v_per_g=None if calib == (0.0, 0.0) else calib,
-            drive_map_path=v["drive_map_file"] or None, faraday_table_path=v["faraday_table_file"] or DEFAULT_TABLE,
+            drive_map_path=drive_map, faraday_table_path=v["faraday_table_file"] or DEFAULT_TABLE,
             ceiling_g=v["ceiling_g"], margin=v["margin"], ramp_g_s=v["ramp_g_s"],
             heartbeat_timeout_s=v["heartbeat_timeout_s"] or None))
-        for text in filter(None, v["inject"]):
-            if v["backend"] != "sim":
-                raise ValueError("inject is only for the sim backend")
-            name, at_s, params = parse_injection(text)
+        for name, at_s, params in injections:
             self.backend.inject(name, at_s, **params)
         self.pub_state = self.create_publisher(ShakerStateMsg, "shaker/state", DATA_QOS_DEPTH)
         self.pub_accel = self.create_publisher(AccelBlock, "shaker/accel", DATA_QOS_DEPTH)
@@ -128,30 +119,83 @@ class ShakerNode(Node):
         self.create_service(SetDrive, "shaker/set_drive", self.on_set_drive)
         self.create_service(Trigger, "shaker/stop", self.on_stop)
         self.create_service(Trigger, "shaker/reset_fault", self.on_reset_fault)
-        self.create_subscription(Empty, "shaker/heartbeat", lambda _msg: self.controller.heartbeat(), 10)
+        self.create_subscription(Empty, "shaker/heartbeat", self.on_heartbeat, 10)
+        self._awaiting_heartbeat = bool(v["autostart_on_heartbeat"] and not v["autostart"] and v["gamma_g"] > 0)
+        if self._awaiting_heartbeat:  # a set point that would be refused at the first heartbeat is refused now
+            ok, reason = self.controller.config.ceiling.check_setpoint(v["frequency_hz"], v["gamma_g"])
+            if not (ok and self.controller.config.drive_map.covers(v["frequency_hz"])):
+                raise ValueError(f"start-up set point refused: {reason if not ok else 'outside the drive map'}")
         self._lock = threading.Lock()
         self._accel: list[np.ndarray] = []
         self._drive: list[np.ndarray] = []
         self._accel_start: tuple[int, Header] | None = None
         self.last: StatusRecord | None = None
         self.updates = 0
-        self.controller.start()
         if v["autostart"] and v["gamma_g"] > 0:
             ok, reason = self.controller.set_drive(v["frequency_hz"], v["gamma_g"], v["ramp_g_s"])
             if not ok:
                 raise ValueError(f"start-up set point refused: {reason}")
         self._stop = threading.Event()
-        if v["backend"] == "sim":
-            self._clock_start_ns: int | None = None
-            self.create_timer(v["block_s"], self._sim_tick)
-        else:
-            self._thread = threading.Thread(target=self._hardware_loop, daemon=True)
-            self._thread.start()
         self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(f"backend {v['backend']}, ceiling at {v['frequency_hz']} Hz: "
                                f"{self._ceiling_g(v['frequency_hz']):.3f} g")
+        if not self.backend.paced_by_node_clock:
+            self._raise_priority(v["nice"], v["realtime_priority"])
+            self._outbox: queue.Queue = queue.Queue(maxsize=OUTBOX_UPDATES)
+            self.unpublished = 0
+        self._clock_start_ns: int | None = None
+        self.controller.start()  # last: on hardware the DAQ's clock runs from here and the loop must keep up
+        if self.backend.paced_by_node_clock:
+            self.create_timer(v["block_s"], self._sim_tick)
+        else:
+            for loop in (self._hardware_loop, self._publish_loop):
+                threading.Thread(target=loop, daemon=True).start()
+
+    def _commissioned_map(self, path: str, calib: tuple[float, float]) -> str | None:
+        """The drive map of commissioning file ``path`` (None without one), which must fit this DAQ and these
+        sensitivities (ValueError: bad configuration)."""
+        if not path:
+            return None
+        try:
+            c = load_commissioning(path)
+            problems = commissioning_problems(c, self.backend.device_info(), None if calib == (0.0, 0.0) else calib)
+        except (ValueError, BackendError) as exc:
+            self.backend.close()
+            raise ValueError(f"commissioning_file: {exc}") from None
+        if problems:
+            self.backend.close()
+            raise ValueError(f"commissioning_file {path} does not fit this rig: {'; '.join(problems)}")
+        return str(c.drive_map_path)
+
+    def _raise_priority(self, nice: int, realtime_priority: int) -> None:
+        """Scheduling of this thread and the threads it starts (the DAQ loop, the publisher): the nice value, also
+        of the Linux scheduling autogroup when the node leads its own session (as a run starts it: nice does
+        not count across sessions otherwise), and optionally SCHED_RR. A refusal is logged, not fatal."""
+        try:
+            if nice:
+                os.setpriority(os.PRIO_PROCESS, 0, nice)
+                autogroup = Path("/proc/self/autogroup")
+                if os.getsid(0) == os.getpid() and autogroup.exists():
+                    autogroup.write_text(str(nice))
+            if realtime_priority:
+                os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(realtime_priority))
+        except OSError as exc:
+            self.get_logger().warn(f"could not raise the scheduling priority ({exc.strerror}): the DAQ loop may be "
+                                   "starved and underflow on a busy machine")
 
     # --- commands --------------------------------------------------------------------------
+    def on_heartbeat(self, _msg: Empty) -> None:
+        """A supervisor's heartbeat: keeps the drive alive; the first one starts it if asked to."""
+        with self._lock:
+            if self._awaiting_heartbeat:
+                self._awaiting_heartbeat = False
+                ok, reason = self.controller.set_drive(self.v["frequency_hz"], self.v["gamma_g"], self.v["ramp_g_s"])
+                (self.get_logger().info if ok else self.get_logger().error)(f"first heartbeat: set point {reason}")
+            t_s = None
+            if self._clock_start_ns is not None:  # sim backend: the sample clock follows the node clock
+                t_s = max(self.controller.t_s, (self.get_clock().now().nanoseconds - self._clock_start_ns) / 1e9)
+            self.controller.heartbeat(t_s)
+
     def on_set_drive(self, req: SetDrive.Request, resp: SetDrive.Response) -> SetDrive.Response:
         with self._lock:
             ramp = None  # the configured rate, unless a ramp time is asked for
@@ -162,7 +206,10 @@ class ShakerNode(Node):
             self.controller.heartbeat()
             resp.gamma_ceiling_g = self._ceiling_g(req.frequency_hz)
         resp.accepted, resp.reason = bool(ok), reason
-        (self.get_logger().info if ok else self.get_logger().warn)(f"set_drive: {reason}")
+        if ok:  # one severity per call site: rclpy refuses a call site that changes it
+            self.get_logger().info(f"set_drive: {reason}")
+        else:
+            self.get_logger().warning(f"set_drive: {reason}")
         return resp
 
     def _ceiling_g(self, f_hz: float) -> float:
@@ -172,8 +219,14 @@ class ShakerNode(Node):
         return float(self.controller.config.ceiling.gamma_max_g(f_hz))
 
     def on_stop(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
-        with self._lock:
-            resp.success, resp.message = self.controller.stop()
+        """Without the lock (the DAQ loop holds it while it waits for a block): the next block tapers."""
+        within_s = self.controller.config.operator_stop_s
+        self.controller.request_stop(within_s)
+        state = self.controller.state
+        resp.success = True
+        resp.message = (f"stopping: the drive ramps to zero over {within_s:g} s from the next block"
+                        if state in (ShakerState.RAMPING, ShakerState.HOLDING) else f"nothing to stop ({state.value})")
+        self.get_logger().info(f"shaker/stop: {resp.message}")
         return resp
 
     def on_reset_fault(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
@@ -187,9 +240,15 @@ class ShakerNode(Node):
         with self._lock:
             rec = self.controller.step()
             blk = self.controller.last_block
-            g = self.controller.config.calibration.to_g(blk.samples_v) if blk is not None else None
+        self._publish(rec, blk)
+
+    def _publish(self, rec: StatusRecord, blk) -> None:
+        """Publish one update's state and batch its raw samples."""
+        g = self.controller.config.calibration.to_g(blk.samples_v) if blk is not None else None
         header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.v["frame_id"])
         self.pub_state.publish(state_message(rec, header, self._ceiling_g(rec.frequency_hz), self.v["backend"]))
+        if rec.state is ShakerState.FAULT and (self.last is None or self.last.state is not ShakerState.FAULT):
+            self.get_logger().error(f"FAULT {rec.fault.value} at t={rec.t_s:.3f} s: {rec.fault_reason}")
         self.last, self.updates = rec, self.updates + 1
         if g is not None:
             self._batch_accel(blk.start_sample, g, blk, header, rec.frequency_hz)
@@ -227,8 +286,24 @@ class ShakerNode(Node):
         self._accel, self._drive, self._accel_start = [], [], None
 
     def _hardware_loop(self) -> None:
+        """Step the DAQ as fast as its sample clock delivers blocks; another thread publishes, so that a slow
+        DDS write never delays the next drive block (an underflow would halt the output)."""
         while not self._stop.is_set():
-            self.step()
+            with self._lock:
+                rec = self.controller.step()
+                blk = self.controller.last_block
+            try:
+                self._outbox.put_nowait((rec, blk))
+            except queue.Full:
+                self.unpublished += 1
+
+    def _publish_loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                rec, blk = self._outbox.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            self._publish(rec, blk)
 
     def publish_diagnostics(self) -> None:
         rec = self.last
@@ -242,7 +317,8 @@ class ShakerNode(Node):
             level, text = DIAG_OK, rec.state.value
         values = {"state": rec.state.value, "frequency_hz": rec.frequency_hz, "gamma_set_g": rec.gamma_set_g,
                   "gamma_meas_g": rec.gamma_meas_g, "drive_v": rec.drive_v, "rocking": rec.rocking,
-                  "updates": self.updates, "backend": self.v["backend"]}
+                  "updates": self.updates, "backend": self.v["backend"],
+                  "unpublished_updates": getattr(self, "unpublished", 0)}
         arr = DiagnosticArray(header=Header(stamp=self.get_clock().now().to_msg()))
         arr.status.append(diagnostic_status(f"{self.get_name()}: shaker", self.v["backend"], level, text, values))
         self.pub_diag.publish(arr)

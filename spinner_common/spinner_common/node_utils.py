@@ -1,7 +1,8 @@
 """Shared helpers for the project's thin rclpy nodes: parameters, diagnostics, time.
 
 Every node declares its parameters with a description and, for numbers, a range
-(`declare_parameters`), refuses bad values at run time with a reason and keeps
+(`declare_parameters`: a value of the wrong type, out of range, or for a parameter the node
+does not declare stops it at start-up), refuses bad values at run time with a reason and keeps
 running (`ParameterGuard`), publishes `diagnostics` at 1 Hz (`diagnostic_status`),
 and converts between ROS stamps and integer nanoseconds in one place.
 """
@@ -17,6 +18,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from spinner_common.lifeline import arm_orphan_deadline, die_with_supervisor, supervisor_gone
 from spinner_common.params import ParamSpec
 from spinner_common.qos import DATA_QOS_DEPTH
 
@@ -28,20 +30,59 @@ DIAG_ERROR = DiagnosticStatus.ERROR
 DIAG_STALE = DiagnosticStatus.STALE
 
 
-def declare_parameters(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+def declare_parameters(node: Node, specs: Iterable[ParamSpec], complete: bool = True) -> dict[str, Any]:
     """Declare every spec on ``node``; return the current values by name.
 
-    Raises ValueError naming the parameter if a value given at start-up (command
-    line or YAML) is out of range, so a misconfigured node refuses to start.
+    Raises ValueError naming the parameter if a value given at start-up (command line or
+    YAML) has the wrong type or is out of range, so a misconfigured node refuses to start.
+    With ``complete`` (these are the last of the node's parameters), a value given for a
+    parameter the node never declares is refused too (:func:`refuse_undeclared_parameters`).
     """
+    from rclpy.exceptions import ParameterException
+
     values: dict[str, Any] = {}
     for spec in specs:
-        value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+        given = _overrides(node).get(spec.name)
+        if given is not None:
+            try:
+                spec.coerce(given.value)
+            except ValueError as exc:
+                raise ValueError(f"parameter {exc}") from None
+            problem = spec.check(given.value)
+            if problem:
+                raise ValueError(problem)
+        try:
+            value = node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+        except ParameterException as exc:
+            raise ValueError(f"parameter {spec.name}: {exc}") from None
         problem = spec.check(value)
         if problem:
             raise ValueError(problem)
         values[spec.name] = value
+    if complete:
+        refuse_undeclared_parameters(node)
     return values
+
+
+def _overrides(node: Node) -> dict[str, Parameter]:
+    """The parameter values given to ``node`` at start-up (command line, parameter files), by name.
+
+    rclpy keeps them in ``Node._parameter_overrides`` and offers no public accessor (Jazzy).
+    """
+    return node._parameter_overrides
+
+
+def given_parameters(node: Node) -> set[str]:
+    """Names of the parameters given a value at start-up (as opposed to their defaults)."""
+    return set(_overrides(node))
+
+
+def refuse_undeclared_parameters(node: Node) -> None:
+    """ValueError naming every parameter given at start-up that ``node`` has not declared."""
+    unknown = sorted(name for name in _overrides(node) if not node.has_parameter(name))
+    if unknown:
+        known = ", ".join(sorted(node.list_parameters([], 0).names))
+        raise ValueError(f"{node.get_name()} has no parameter(s) {', '.join(unknown)} (declared: {known})")
 
 
 class ParameterGuard:
@@ -119,13 +160,22 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     context in the middle of a callback; both signals raise KeyboardInterrupt in the
     spinning thread instead. A ValueError from the factory (bad parameters) is
     logged as a configuration error and gives exit code 2.
+
+    Started by a run's supervisor (:mod:`spinner_common.lifeline`), the node also ends
+    when the supervisor dies: SIGTERM from the kernel, or its own check of the parent
+    pid in every spin slice; an orphan that does not finish its clean shutdown within
+    ``lifeline.ORPHAN_EXIT_S`` is ended. Once stopping, further SIGINT/SIGTERM are
+    ignored, so that the clean stop (the shaker's taper) always runs to its end.
     """
     import signal
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    supervisor = die_with_supervisor()
+
     def _interrupt(_signum, _frame) -> None:
+        arm_orphan_deadline(supervisor)  # the parent-death signal: the clean stop gets its deadline now
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _interrupt)
@@ -144,9 +194,14 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         # use_sim_time a stopped clock would otherwise leave the executor waiting forever
         while rclpy.ok():
             rclpy.spin_once(node, timeout_sec=0.1)
+            if supervisor_gone(supervisor):
+                rclpy.logging.get_logger(logger_name).error(f"supervisor (pid {supervisor}) is gone: shutting down")
+                break
     except KeyboardInterrupt:
         pass
     finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the clean stop short
+            signal.signal(sig, signal.SIG_IGN)
         close = getattr(node, "close", None)
         if callable(close):
             close()

@@ -10,16 +10,24 @@ from __future__ import annotations
 import functools
 import io
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
 DESIGNS: tuple[str, ...] = ("main", "phase_lock", "phase_drift")
+"""Spinner designs (CAD moulds MainSpinnerDesign, KuramotoPhaseLock, KuramotoPhaseDrift): the one list."""
+
+
+def outline_file(design: str) -> Path:
+    """The CSV file (x_mm, y_mm, chirality +1) of ``design``'s outline, for readers outside this package."""
+    if design not in DESIGNS:
+        raise ValueError(f"design: unknown spinner design {design!r}; expected one of {DESIGNS}")
+    return Path(str(resources.files("spinner_sim").joinpath("data").joinpath("outlines").joinpath(f"{design}.csv")))
 
 
 @functools.cache
 def _read_outline(design: str) -> np.ndarray:
-    csv_file = resources.files("spinner_sim").joinpath("data").joinpath("outlines").joinpath(f"{design}.csv")
-    text = csv_file.read_text()
+    text = outline_file(design).read_text()
     poly = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, dtype=np.float64)
     poly.setflags(write=False)
     return poly
@@ -39,6 +47,12 @@ def load_outline(design: str, chirality: int = 1) -> np.ndarray:
     if chirality == -1:
         poly = (poly * np.array([-1.0, 1.0]))[::-1].copy()
     return poly
+
+
+@functools.cache
+def outline_radius_mm(design: str) -> float:
+    """Largest distance of the outline of ``design`` from its rotation centre, mm (either chirality)."""
+    return float(np.max(np.hypot(*load_outline(design).T)))
 
 
 def polygon_area_mm2(poly: np.ndarray) -> float:

@@ -14,6 +14,7 @@ from typing import Any
 
 import yaml
 
+from spinner_lab.live.run_nodes import live_nodes
 from spinner_lab.run_config import RunConfig
 from spinner_lab.supervisor import ProcessSpec
 
@@ -44,66 +45,69 @@ def write_params(path: Path, node_name: str, params: dict[str, Any]) -> Path:
 def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]]:
     """{process name: (package, executable, parameters)} for every node of the run, in start order.
 
-    The recorder is first so that it sees every topic from the start; the source of
-    the clock (spinner_sim) is last.
+    The parameters are the node packages' own reading of the run description (validated in
+    :func:`spinner_lab.run_config.from_dict`), plus the run's start-up orchestration. The
+    recorder is first so that it sees every topic from the start; the source of the clock
+    (spinner_sim) is last.
     """
     sim = cfg.mode == "sim"
-    xs = [s.position_mm[0] for s in cfg.spinners]
-    ys = [s.position_mm[1] for s in cfg.spinners]
-    exclude = list(cfg.record.exclude)
     nodes: dict[str, tuple[str, str, dict[str, Any]]] = {}
     nodes["recorder"] = ("spinner_lab", "recorder", {
         "topics": [] if cfg.record.topics == "all" else list(cfg.record.topics),
-        "exclude": exclude or [""],
+        "exclude": list(cfg.record.exclude) or [""],
     })
-    nodes["shaker"] = ("shaker_bridge", "shaker_node", {
-        "backend": "sim" if sim else "nidaqmx",
-        "frequency_hz": cfg.drive.frequency_hz,
-        "gamma_g": cfg.drive.gamma_g,
-        "ramp_g_s": cfg.drive.ramp_g_s,
-        "autostart": True,
-        "seed": cfg.seed,
-    })
-    camera_mode = (not sim) or cfg.sim_output == "camera"
-    if camera_mode:
-        nodes["tracker"] = ("spinner_tracker", "tracker_node", {
-            "input": "topic",
-            "image_transport": "raw",
-            "queue_depth": 1000 if sim else 5,  # simulation: measure every frame, even if briefly starved
-            "px_per_mm": cfg.camera.px_per_mm,
-            "anchors_x_mm": xs,
-            "anchors_y_mm": ys,
-            # in simulation the first frame shows theta(0): report absolute angles from it
-            "initial_theta_rad": [s.theta0_rad for s in cfg.spinners] if sim else [0.0],
-        })
+    # the live nodes start before (so stop after) every source of the frames they follow
+    nodes.update(live_nodes(cfg))
+    nodes["shaker"] = ("shaker_bridge", "shaker_node", cfg.shaker_params)
+    if cfg.measures_frames:
+        nodes["tracker"] = ("spinner_tracker", "tracker_node", cfg.tracker_params)
     if sim:
         nodes["sim"] = ("spinner_sim", "sim_node", {
-            "output_mode": cfg.sim_output,
-            "designs": [s.design for s in cfg.spinners],
-            "chiralities": [s.chirality for s in cfg.spinners],
-            "positions_x_mm": xs,
-            "positions_y_mm": ys,
-            "free_speeds_rad_s": [s.free_speed_rad_s for s in cfg.spinners],
-            "theta0_rad": [s.theta0_rad for s in cfg.spinners],
-            "frequency_hz": cfg.drive.frequency_hz,
-            "gamma_g": cfg.drive.gamma_g,
-            "follow_shaker": cfg.follow_shaker,
-            "real_time_factor": cfg.real_time_factor,
+            **cfg.sim_params,
             "publish_clock": True,
             "start_delay_s": START_DELAY_S,
             # the recorder and the tracker must be listening before the first frame
-            "wait_for_subscribers": ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel",
-                                     *(["camera/image_raw", "camera/camera_info"] if camera_mode else [])],
-            "frame_rate_hz": cfg.camera.frame_rate_hz,
-            "width_px": cfg.camera.width_px,
-            "height_px": cfg.camera.height_px,
-            "px_per_mm": cfg.camera.px_per_mm,
-            "noise_dn": cfg.camera.noise_dn,
-            "blur_px": cfg.camera.blur_px,
-            "publish_compressed": cfg.camera.compressed == "png",
-            "seed": cfg.seed,
+            "wait_for_subscribers": start_subscribers(cfg),
         })
     return nodes
+
+
+def start_subscribers(cfg: RunConfig) -> list[str]:
+    """What the simulator waits for before its clock starts: ``topic@node`` (the sync monitor and the view
+    bridge also subscribe, so "anybody" is not enough), the recorder's only for the topics it records."""
+    recorded = ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel", "sync/state",
+                *(["camera/camera_info", "camera/image_raw", "camera/image_raw/compressed"] if cfg.measures_frames
+                  else [])]
+    published = set(recorded) - ({"camera/image_raw/compressed"} if not cfg.sim_params.get("publish_compressed")
+                                 else set())
+    waits = [f"{t}@recorder" for t in recorded if t in published and cfg.record.records(f"/{t}")]
+    return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else [])
+
+
+HEARTBEAT_TIMEOUT_S = 0.3
+"""Wall seconds without the run's heartbeat after which the shaker on the rig cuts its drive (abort taper
+0.02 s and one block of DAQ latency later it is at zero: within 0.5 s of the last heartbeat)."""
+
+SIM_HEARTBEAT_TIMEOUT_S = 2.0
+"""The same in simulation, in wall-equivalent seconds: nothing physical is driven there, and a loaded
+machine (seen: 0.3 s gaps with the load average at 15 on 2 cores) must not fault a run."""
+
+
+def supervised_parameters(name: str, cfg: RunConfig) -> dict[str, Any]:
+    """Parameters a run adds to a node because the run supervises it.
+
+    The shaker takes the supervisor's ``shaker/heartbeat``: it starts its drive at the first
+    one and cuts it after :data:`HEARTBEAT_TIMEOUT_S` without one (:data:`SIM_HEARTBEAT_TIMEOUT_S`
+    in simulation, counted on the simulated clock: times the real-time factor), unless the
+    description's ``shaker.heartbeat_timeout_s`` says otherwise.
+    """
+    if name != "shaker":
+        return {}
+    timeout_s = HEARTBEAT_TIMEOUT_S
+    if cfg.mode == "sim":
+        timeout_s = SIM_HEARTBEAT_TIMEOUT_S * cfg.sim_params.get("real_time_factor", 1.0)
+    return {"autostart": False, "autostart_on_heartbeat": True,
+            "heartbeat_timeout_s": cfg.shaker_params.get("heartbeat_timeout_s") or timeout_s}  # a given one stays
 
 
 def resolve_executables(cfg: RunConfig) -> dict[str, Path]:
@@ -117,6 +121,7 @@ def process_specs(cfg: RunConfig, session_dir: Path) -> list[ProcessSpec]:
     sim_time = ["-p", "use_sim_time:=true"] if cfg.mode == "sim" else []
     executables = resolve_executables(cfg)
     for name, (_package, _executable, params) in node_parameters(cfg).items():
+        params = {**params, **supervised_parameters(name, cfg)}
         node_name = f"{name}"
         pfile = write_params(session_dir / "params" / f"{name}.yaml", node_name, params)
         argv = [str(executables[name])]

@@ -26,6 +26,15 @@ camera:
   noise_dn: 5.0
   blur_px: 1.0
   compressed: png              # also publish camera/image_raw/compressed (lossless PNG)
+# Optional: shaker: {backend: sim, ceiling_g: 3.0, ...} (shaker_bridge/node_params.py) and
+# tracker: {method: profile, config_file: tracker.yaml, ...} (spinner_tracker/node_params.py).
 record:
   topics: all                  # all | list of topic names
   exclude: ['^/camera/image_raw$']  # regular expressions; the lossless PNG copy is recorded instead
+ros:
+  domain_id: auto              # auto: a free private ROS domain (sim default) | 0..232
+  discovery_range: localhost   # localhost | subnet | off | system_default
+view:                          # live Foxglove view of the run (`spinner-lab run --view` turns it on)
+  enabled: false
+  host: 127.0.0.1              # loopback: the WebSocket server has no authentication
+  port: 8765

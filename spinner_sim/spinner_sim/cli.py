@@ -363,7 +363,7 @@ class WavefieldVerb(Verb):
 
         data = _config_dict(args)
         drive = data.setdefault("drive", {})
-        for opt, key in (("f_hz", "f_hz"), ("gamma_g", "gamma_g")):
+        for opt, key in (("f_hz", "frequency_hz"), ("gamma_g", "gamma_g")):
             if getattr(args, opt) is not None:
                 drive[key] = getattr(args, opt)
         spinners = data["spinners"]

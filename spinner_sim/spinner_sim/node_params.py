@@ -10,6 +10,7 @@ from spinner_common.shared_params import FREQUENCY_HZ, GAMMA_G, PX_PER_MM
 
 from .outlines import DESIGNS
 from .params import TORQUE_METHODS, Drive, SimParams, Spinner
+from .realism import EFFECT_PARAMS, PRESETS, CameraRealism, realism_preset
 
 PARAMS = [
     ParamSpec("output_mode", "camera", "camera: render frames for the tracker; model: publish spinners/state",
@@ -42,6 +43,10 @@ PARAMS = [
     ParamSpec("blur_px", 1.0, "optical blur sigma, px", 0.0, 20.0),
     ParamSpec("illumination_gradient", 0.25, "fractional brightness change across the frame", 0.0, 1.9),
     ParamSpec("jitter_mm", 0.0, "per-frame centre jitter sigma, mm", 0.0, 1.0),
+    ParamSpec("realism", "clean", "camera realism preset: clean (flat, still, evenly lit bath) or lab (the rig as "
+              "estimated: the model's strobed waves, shake, flicker, glints); each of its parameters given overrides "
+              "the preset's value", choices=tuple(PRESETS)),
+    *EFFECT_PARAMS,
     ParamSpec("publish_compressed", False, "also publish camera/image_raw/compressed (lossless PNG)"),
     ParamSpec("publish_raw", True, "publish camera/image_raw"),
     ParamSpec("seed", 1, "seed of the rendered noise and jitter", 0, 2**31 - 1),
@@ -55,6 +60,12 @@ LIVE_PARAMS = ("real_time_factor", "follow_shaker", "frequency_hz", "gamma_g", "
 
 SPINNER_LISTS = ("designs", "chiralities", "positions_x_mm", "positions_y_mm", "free_speeds_rad_s", "theta0_rad")
 """The per-spinner parameters: one entry per spinner each."""
+
+
+def camera_realism(v: dict[str, Any], given: set[str]) -> CameraRealism:
+    """The camera's realism: preset ``v["realism"]`` with each effect parameter named in ``given`` (set at start-up)
+    taking the value in ``v``."""
+    return realism_preset(v["realism"], **{s.name: v[s.name] for s in EFFECT_PARAMS if s.name in given})
 
 
 def rig_params(v: dict[str, Any]) -> SimParams:

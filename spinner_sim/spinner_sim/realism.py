@@ -56,6 +56,7 @@ from dataclasses import dataclass, fields, replace
 from functools import lru_cache
 
 import numpy as np
+from spinner_common.params import ParamSpec, checked_value
 
 from .outlines import load_outline
 
@@ -63,47 +64,50 @@ RIM_SPACING_MM = 0.04
 """Arc-length spacing of the rim samples that carry glints and highlights, mm."""
 
 
+EFFECT_PARAMS = [
+    ParamSpec("wave_gain", 0.0, "the model's wave height times this (0: flat bath; 1: the model)", 0.0, 20.0),
+    ParamSpec("refractive_index", 1.41, "the bath liquid's refractive index (caustic strength)", 1.0, 3.0),
+    ParamSpec("bath_depth_mm", 5.7, "depth of the bath over its lit bottom, mm (caustic strength)", 0.0, 100.0),
+    ParamSpec("exposure_s", 0.0, "camera exposure time, s (averages the strobed waves and the flicker)", 0.0, 1.0),
+    ParamSpec("trigger_jitter_s", 0.0, "sigma of each exposure's start against the drive, s", 0.0, 1.0),
+    ParamSpec("shake_px_per_g", 0.0, "image shake amplitude, px per g of bath acceleration", 0.0, 50.0),
+    ParamSpec("flicker", 0.0, "lamp brightness ripple amplitude, fraction", 0.0, 0.99),
+    ParamSpec("flicker_hz", 100.0, "lamp ripple frequency, Hz", 0.1, 1e4),
+    ParamSpec("glint_dn", 0.0, "peak of the rim glints, DN", 0.0, 255.0),
+    ParamSpec("glint_lobe_deg", 6.0, "angular half-width of the rim glints, degrees", 0.1, 90.0),
+    ParamSpec("meniscus_dn", 0.0, "peak of the meniscus highlight, DN", 0.0, 255.0),
+    ParamSpec("meniscus_offset_mm", 0.6, "distance of the meniscus highlight outside the rim, mm", 0.0, 10.0),
+    ParamSpec("lamp_azimuth_deg", 35.0, "the lamp's direction seen from the bath, degrees CCW from image +x",
+              -360.0, 360.0),
+]
+"""One parameter per field of :class:`CameraRealism` (same name; default: the ``clean`` preset's), each with its
+range: the node declares these, a run description's ``camera`` section sets them."""
+_DEFAULT = {spec.name: spec.default for spec in EFFECT_PARAMS}
+
+
 @dataclass(frozen=True)
 class CameraRealism:
-    """Effects of a real camera over a real bath; every one off at its zero value.
+    """Effects of a real camera over a real bath: one field per parameter of ``EFFECT_PARAMS`` (meaning, unit,
+    range, default); every effect is off at its zero value."""
 
-    wave_gain: the model's wave height times this (0: flat bath; 1: the model, alpha as fitted).
-    refractive_index, bath_depth_mm: the liquid's n and depth (set the caustic strength).
-    exposure_s: exposure time, s; trigger_jitter_s: sigma of the exposure start, s.
-    shake_px_per_g: image shake amplitude, px per g of bath acceleration.
-    flicker: lamp ripple amplitude (fraction); flicker_hz: its frequency.
-    glint_dn, glint_lobe_deg: peak (DN) and angular half-width of the rim glints.
-    meniscus_dn, meniscus_offset_mm: peak (DN) and distance outside the rim of the meniscus highlight.
-    lamp_azimuth_deg: direction of the lamp seen from the bath, degrees CCW from the image's +x axis.
-    """
-
-    wave_gain: float = 0.0
-    refractive_index: float = 1.41
-    bath_depth_mm: float = 5.7
-    exposure_s: float = 0.0
-    trigger_jitter_s: float = 0.0
-    shake_px_per_g: float = 0.0
-    flicker: float = 0.0
-    flicker_hz: float = 100.0
-    glint_dn: float = 0.0
-    glint_lobe_deg: float = 6.0
-    meniscus_dn: float = 0.0
-    meniscus_offset_mm: float = 0.6
-    lamp_azimuth_deg: float = 35.0
+    wave_gain: float = _DEFAULT["wave_gain"]
+    refractive_index: float = _DEFAULT["refractive_index"]
+    bath_depth_mm: float = _DEFAULT["bath_depth_mm"]
+    exposure_s: float = _DEFAULT["exposure_s"]
+    trigger_jitter_s: float = _DEFAULT["trigger_jitter_s"]
+    shake_px_per_g: float = _DEFAULT["shake_px_per_g"]
+    flicker: float = _DEFAULT["flicker"]
+    flicker_hz: float = _DEFAULT["flicker_hz"]
+    glint_dn: float = _DEFAULT["glint_dn"]
+    glint_lobe_deg: float = _DEFAULT["glint_lobe_deg"]
+    meniscus_dn: float = _DEFAULT["meniscus_dn"]
+    meniscus_offset_mm: float = _DEFAULT["meniscus_offset_mm"]
+    lamp_azimuth_deg: float = _DEFAULT["lamp_azimuth_deg"]
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise ValueError(f"{f.name}: must be a finite number, got {value!r}")
-            if f.name != "lamp_azimuth_deg" and value < 0:
-                raise ValueError(f"{f.name}: must be >= 0, got {value!r}")
-        if self.refractive_index < 1.0:
-            raise ValueError(f"refractive_index: must be >= 1, got {self.refractive_index!r}")
-        if self.flicker >= 1.0:
-            raise ValueError(f"flicker: must be below 1, got {self.flicker!r}")
-        if self.glint_lobe_deg <= 0 or self.flicker_hz <= 0:
-            raise ValueError("glint_lobe_deg and flicker_hz: must be > 0")
+        problems = [p for spec in EFFECT_PARAMS if (p := checked_value(spec, getattr(self, spec.name), spec.name)[1])]
+        if problems:
+            raise ValueError("; ".join(problems))
 
     @property
     def caustic_mm(self) -> float:

@@ -37,6 +37,12 @@ from spinner_sim.realism import RIM_SPACING_MM, BathState, CameraRealism, Exposu
 
 WAVE_GRID_PER_WAVELENGTH = 24
 """Body-frame wave grid points per wavelength (bilinear warping then errs by < 1 %)."""
+WAVE_PICTURE_SUBSAMPLE = 2
+"""The caustic factor is computed on a picture this many times coarser than the frame, then scaled up
+(bilinear: within 0.004 of the full-resolution factor on the bath, whose waves swing it by 0.36, at
+12 px/mm and 90 Hz)."""
+WAVE_GRIDS_KEPT = 8
+"""Wave grids (one per frequency and design, ~0.7 s to build) a renderer keeps."""
 WAVE_REACH_DECAY_LENGTHS = 6.0
 """Waves farther than this many viscous decay lengths (plus the spinner's radius) from a centre
 are dropped: there they are below 1e-3 of their height at the rim (55 mm at 90 Hz)."""
@@ -350,6 +356,8 @@ class FrameRenderer:
 
         key = (round(frequency_hz, 2), design, chirality)
         if key not in self._wave_grids:
+            if len(self._wave_grids) >= WAVE_GRIDS_KEPT:  # a frequency sweep: forget the oldest (~4 MB each)
+                del self._wave_grids[next(iter(self._wave_grids))]
             model = self.model.replace(drive=Drive(key[0], 1.0))
             kernel = SourceKernel(model)
             step = kernel.wavelength_mm / WAVE_GRID_PER_WAVELENGTH
@@ -364,7 +372,12 @@ class FrameRenderer:
         if bath is None or exp.wave_factor == 0 or not poses:
             return self._bath.copy()
         h, w = self.camera.height_px, self.camera.width_px
-        total = np.zeros((h, w, 2), np.float32)
+        # the waves are smooth on the pixel scale (~40 px per wavelength at 12 px/mm): sum them on a coarser
+        # picture and scale its caustic factor up; coarse pixel (u', v') sits at (u' + 1/2) s - 1/2 of the frame
+        hc, wc = -(-h // WAVE_PICTURE_SUBSAMPLE), -(-w // WAVE_PICTURE_SUBSAMPLE)
+        scale = np.diag([w / wc, h / hc])
+        coarse_origin = 0.5 * np.array([w / wc, h / hc]) - 0.5
+        total = np.zeros((hc, wc, 2), np.float32)
         # pixel (u, v) of this frame shows the lab point px_to_lab((u, v) - shift)
         to_lab = np.linalg.inv(self.camera._matrix())
         origin = np.asarray(self.camera.image_centre_px) + np.asarray(exp.shift_px)
@@ -374,15 +387,17 @@ class FrameRenderer:
             c, s = math.cos(pose.theta_rad), math.sin(pose.theta_rad)
             to_body = np.array([[c, s], [-s, c]]) @ to_lab  # px offsets -> body mm
             to_grid = np.array([[1.0, 0.0], [0.0, -1.0]]) @ to_body / step  # body mm -> (col, row) offsets
-            offset = to_grid @ (-origin) + np.array([n, n]) + to_grid @ (
+            offset = to_grid @ (coarse_origin - origin) + np.array([n, n]) + to_grid @ (
                 self.camera._matrix() @ (np.asarray(self.camera.centre_mm) - centre))
-            warp = np.hstack([to_grid, offset[:, None]]).astype(np.float64)
-            total += cv2.warpAffine(grid, warp, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+            warp = np.hstack([to_grid @ scale, offset[:, None]]).astype(np.float64)
+            total += cv2.warpAffine(grid, warp, (wc, hc), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         rotor = exp.wave_factor * complex(math.cos(exp.phase_rad), math.sin(exp.phase_rad))
         kappa = self.realism.caustic_mm
         factor = 1.0 - np.float32(kappa * rotor.real) * total[..., 0] + np.float32(kappa * rotor.imag) * total[..., 1]
         np.maximum(factor, 0.0, out=factor)
+        if (hc, wc) != (h, w):
+            factor = cv2.resize(factor, (w, h), interpolation=cv2.INTER_LINEAR)
         return self._bath * factor
 
     def _add_specular(self, img: np.ndarray, poses: Sequence[SpinnerPose], centres: np.ndarray,
@@ -404,16 +419,19 @@ class FrameRenderer:
             u1, v1 = min(math.ceil(uv[:, 0].max()) + pad + 1, w), min(math.ceil(uv[:, 1].max()) + pad + 1, h)
             if u1 <= u0 + 1 or v1 <= v0 + 1:
                 continue
-            patch = np.zeros((v1 - v0, u1 - u0), np.float32)
+            shape = (v1 - v0, u1 - u0)
             x, y = uv[:, 0] - u0, uv[:, 1] - v0
             i, j = np.floor(x).astype(np.intp), np.floor(y).astype(np.intp)
             fx, fy = x - i, y - j
-            ok = (i >= 0) & (j >= 0) & (i + 1 < patch.shape[1]) & (j + 1 < patch.shape[0])
+            ok = (i >= 0) & (j >= 0) & (i + 1 < shape[1]) & (j + 1 < shape[0])
             a = (values * scale * self.style.gain)[ok]
             i, j, fx, fy = i[ok], j[ok], fx[ok], fy[ok]
-            for di, dj, wgt in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy),
-                                (1, 1, fx * fy)):
-                np.add.at(patch, (j + dj, i + di), a * wgt)
+            stride = shape[1]
+            flat = j * stride + i
+            acc = np.bincount(np.concatenate([flat, flat + 1, flat + stride, flat + stride + 1]),
+                              np.concatenate([a * (1 - fx) * (1 - fy), a * fx * (1 - fy), a * (1 - fx) * fy,
+                                              a * fx * fy]), minlength=shape[0] * shape[1])
+            patch = acc.reshape(shape).astype(np.float32)
             img[v0:v1, u0:u1] += cv2.GaussianBlur(patch, (0, 0), sigma)
 
     def _apply_shadow(self, img: np.ndarray, shadow: Shadow, shift_px: tuple[float, float]) -> None:

@@ -4,7 +4,8 @@ Sections owned here: ``spinners`` (a list; each ``design``, ``chirality``, ``pos
 ``free_speed_rad_s``, ``theta0_rad``), ``sim`` (``output``, ``follow_shaker``, ``seed`` and
 the model and rendering assumptions ``gamma_ref_g``, ``free_speed_exponent``,
 ``illumination_gradient``, ``jitter_mm``), ``camera`` (the rendered camera: ``width_px``,
-``height_px``, ``px_per_mm``, ``frame_rate_hz``, ``noise_dn``, ``blur_px``, ``compressed``)
+``height_px``, ``px_per_mm``, ``frame_rate_hz``, ``noise_dn``, ``blur_px``, ``compressed``; the
+realism preset ``realism``, clean or lab, and any of its effect parameters, :data:`spinner_sim.realism.EFFECT_PARAMS`)
 and the top-level ``real_time_factor``. Read from the shaker's section: ``drive.frequency_hz``
 and ``drive.gamma_g`` (the simulator's own drive until a shaker/state arrives). Every value
 is checked against the ParamSpecs the node declares (:mod:`spinner_sim.node_params`), the
@@ -21,6 +22,7 @@ from spinner_common.params import ConfigError, checked_value, section_values
 
 from .node_params import PARAMS
 from .params import Spinner, check_spacing
+from .realism import EFFECT_PARAMS
 
 SECTIONS = ("spinners", "sim", "camera", "real_time_factor")
 """Top-level keys of a run description this package owns."""
@@ -32,7 +34,8 @@ SPINNER_KEYS = {"design": "designs", "chirality": "chiralities", "free_speed_rad
 SIM_KEYS = {"output": "output_mode", "follow_shaker": "follow_shaker", "seed": "seed", "gamma_ref_g": "gamma_ref_g",
             "free_speed_exponent": "free_speed_exponent", "illumination_gradient": "illumination_gradient",
             "jitter_mm": "jitter_mm"}
-CAMERA_KEYS = {k: k for k in ("width_px", "height_px", "px_per_mm", "frame_rate_hz", "noise_dn", "blur_px")}
+CAMERA_KEYS = {k: k for k in ("width_px", "height_px", "px_per_mm", "frame_rate_hz", "noise_dn", "blur_px",
+                               "realism", *(s.name for s in EFFECT_PARAMS))}
 COMPRESSED = ("png", "")
 """``camera.compressed``: also publish a lossless PNG copy of each frame, or not."""
 

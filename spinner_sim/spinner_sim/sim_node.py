@@ -36,6 +36,7 @@ from spinner_common.node_utils import (
     ParameterGuard,
     declare_parameters,
     diagnostic_status,
+    given_parameters,
     ns_to_stamp,
     run_node,
 )
@@ -44,7 +45,8 @@ from std_msgs.msg import Header
 from spinner_interfaces.msg import ShakerState, SpinnerState, SpinnerStateArray
 from spinner_interfaces.srv import ResetSim
 
-from .node_params import LIVE_PARAMS, PARAMS, rig_params
+from .node_params import LIVE_PARAMS, PARAMS, camera_realism, rig_params
+from .realism import BathState
 from .render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose
 from .rig import DriveAssumption, SimRig
 
@@ -63,7 +65,8 @@ class SimNode(Node):
                                       px_per_mm=self.v["px_per_mm"])
             style = SceneStyle(noise_dn=self.v["noise_dn"], blur_px=self.v["blur_px"], jitter_mm=self.v["jitter_mm"],
                                illumination_gradient=self.v["illumination_gradient"], seed=self.v["seed"])
-            self.renderer = FrameRenderer(self.camera, style)
+            self.realism = camera_realism(self.v, given_parameters(self))
+            self.renderer = FrameRenderer(self.camera, style, self.realism, self.rig.params)
             if self.v["publish_raw"]:
                 self.pub_image = self.create_publisher(Image, "camera/image_raw", DATA_QOS_DEPTH)
             if self.v["publish_compressed"]:
@@ -93,7 +96,8 @@ class SimNode(Node):
         self.create_timer(1.0, self.publish_diagnostics, clock=wall)
         self.get_logger().info(
             f"{self.rig.n} spinners, {self.v['output_mode']} mode, x{self.v['real_time_factor']} real time, "
-            f"clock {'on' if self.pub_clock else 'off'}")
+            f"clock {'on' if self.pub_clock else 'off'}"
+            + (f", camera realism {self.v['realism']}" if self.camera_mode else ""))
 
     def apply_live(self, changes: dict[str, Any]) -> None:
         """Apply accepted run-time parameter changes (the pacing keeps the present simulated time)."""
@@ -104,7 +108,8 @@ class SimNode(Node):
             self.rig.set_drive(self.v["frequency_hz"], self.v["gamma_g"])
         if "noise_dn" in changes and self.camera_mode:
             self.renderer = FrameRenderer(self.camera, dataclasses.replace(self.renderer.style,
-                                                                           noise_dn=changes["noise_dn"]))
+                                                                           noise_dn=changes["noise_dn"]),
+                                          self.realism, self.rig.params)
 
     # --- inputs -------------------------------------------------------------------------
     def on_shaker(self, msg: ShakerState) -> None:
@@ -198,7 +203,8 @@ class SimNode(Node):
         poses = [SpinnerPose(s.design, s.chirality, s.position_mm, float(th))
                  for s, th in zip(self.rig.params.spinners, self.rig.theta_rad, strict=True)]
         start = time.perf_counter()
-        img = self.renderer.render(poses, self.frame_index)
+        bath = BathState(self.rig.frequency_hz, self.rig.gamma_g, t_s)
+        img = self.renderer.render(poses, self.frame_index, bath=bath)
         self.renders_s.append(time.perf_counter() - start)
         del self.renders_s[:-300]  # keep the recent render times only (diagnostics)
         if self.v["publish_raw"]:

@@ -79,7 +79,7 @@ class SourceKernel:
 
     def __init__(self, params: SimParams) -> None:
         fluid = params.fluid
-        self.drive = DriveFluid(f_hz=params.drive.f_hz, gamma_g=params.drive.gamma_g, rho_g_mm3=fluid.rho_g_mm3,
+        self.drive = DriveFluid(f_hz=params.drive.frequency_hz, gamma_g=params.drive.gamma_g, rho_g_mm3=fluid.rho_g_mm3,
                                 sigma_g_s2=fluid.sigma_g_s2, mu_g_mm_s=fluid.mu_g_mm_s, g_mm_s2=fluid.g_mm_s2)
         scales = wave_scales(self.drive)
         self.k_c_per_mm = scales.k_c_per_mm
@@ -188,9 +188,9 @@ class Wavefield:
     def plot(self, path: str | Path, phase_rad: float) -> None:
         """PNG of the height at ``phase_rad`` in um (diverging colour map, symmetric limits at the 99.5th
         percentile of |h| on the bath), axes in mm, spinners drawn grey."""
-        from .analysis import _pyplot
+        from .analysis import pyplot
 
-        plt = _pyplot()
+        plt = pyplot()
         height_um = 1e3 * self.at_phase(phase_rad)
         bath = height_um[~self.inside_spinner]
         limit = float(np.percentile(np.abs(bath), 99.5)) if bath.size else 1.0

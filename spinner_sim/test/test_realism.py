@@ -133,3 +133,21 @@ def test_presets_and_overrides_are_checked_by_name():
         realism_preset("lab", glare=1.0)
     with pytest.raises(ValueError, match="gamma_g"):
         BathState(90.0, -1.0, 0.0)
+
+
+def test_the_run_descriptions_camera_section_sets_the_preset_and_single_effects():
+    from spinner_common.params import ConfigError
+    from spinner_sim.node_params import PARAMS, camera_realism
+    from spinner_sim.run_section import sim_parameters
+
+    params = sim_parameters({"camera": {"realism": "lab", "glint_dn": 30, "lamp_azimuth_deg": -20.0}})
+    assert params["realism"] == "lab" and params["glint_dn"] == 30.0 and "wave_gain" not in params
+    v = {**{s.name: s.default for s in PARAMS}, **params}
+    realism = camera_realism(v, set(params))
+    assert realism == realism_preset("lab", glint_dn=30.0, lamp_azimuth_deg=-20.0)
+    assert camera_realism(v, {"realism"}) == PRESETS["lab"]  # an effect not given keeps the preset's value
+    with pytest.raises(ConfigError) as err:
+        sim_parameters({"camera": {"realism": "studio", "flicker": 1.5, "wave_gain": "high", "glare_dn": 1}})
+    text = str(err.value)
+    for named in ("camera.realism", "camera.flicker = 1.5 is outside", "camera.wave_gain", "camera.glare_dn"):
+        assert named in text

@@ -19,7 +19,7 @@ ONE_SPINNER = SimParams(spinners=(Spinner(position_mm=(0.0, 0.0), theta0_rad=0.3
 
 def inviscid_wavenumber_per_mm(params: SimParams) -> float:
     """K of omega^2 = g K + sigma K^3 / rho (deep-water capillary-gravity waves, no viscosity), 1/mm."""
-    fl, omega = params.fluid, 2.0 * math.pi * params.drive.f_hz
+    fl, omega = params.fluid, 2.0 * math.pi * params.drive.frequency_hz
     return brentq(lambda k: fl.g_mm_s2 * k + fl.sigma_g_s2 * k**3 / fl.rho_g_mm3 - omega**2, 1e-3, 100.0)
 
 
@@ -27,7 +27,7 @@ def test_the_heights_gradient_is_the_force_of_wave_force():
     # F_ij = <m zddot grad h> with zddot = -alpha gamma cos(omega t): F = -(m alpha gamma / 2) Re dG/dr
     kernel = SourceKernel(REF)
     m = point_mass_g(REF.inertia_g_mm2)
-    force = PointSourceForce(f_hz=REF.drive.f_hz, gamma_g=REF.drive.gamma_g, point_mass_g=m)
+    force = PointSourceForce(f_hz=REF.drive.frequency_hz, gamma_g=REF.drive.gamma_g, point_mass_g=m)
     r, h = np.linspace(1.0, 60.0, 25), 1e-4
     slope = (kernel.height_mm(r + h) - kernel.height_mm(r - h)).real / (2 * h)
     np.testing.assert_allclose(-0.5 * m * REF.alpha * kernel.drive.gamma_mm_s2 * slope, force.exact(r),

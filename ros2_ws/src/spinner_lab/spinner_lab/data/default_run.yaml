@@ -25,6 +25,8 @@ camera:
   frame_rate_hz: 3.0
   noise_dn: 5.0
   blur_px: 1.0
+  realism: lab                 # clean | lab: the model's strobed waves, shake, flicker, glints; any of its
+                               # parameters (spinner_sim/realism.py EFFECT_PARAMS) may follow, e.g. glint_dn: 30.0
   compressed: png              # also publish camera/image_raw/compressed (lossless PNG)
 # Optional: shaker: {backend: sim, ceiling_g: 3.0, ...} (shaker_bridge/node_params.py) and
 # tracker: {method: profile, config_file: tracker.yaml, ...} (spinner_tracker/node_params.py).

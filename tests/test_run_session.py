@@ -79,7 +79,7 @@ def test_run_records_every_topic_with_the_run_description_and_analyses_it(sessio
     assert summary["tracking_error"]["branch_slips"] == [0, 0]
     assert summary["pairs"][0]["free_speed_rad_s"] == pytest.approx(0.19)  # from run.yaml, as the run wrote it
     # the default run's frames are the camera realism's lab frames, tracked to the targets
-    assert yaml.safe_load((session / "params" / "sim.yaml").read_text())["/**"]["ros__parameters"]["realism"] == "lab"
+    assert yaml.safe_load((session / "params" / "sim.yaml").read_text())["sim"]["ros__parameters"]["realism"] == "lab"
     assert max(summary["tracking_error"]["rms_rad"]) <= np.radians(0.03)
     assert max(summary["tracking_error"]["max_abs_rad"]) <= np.radians(0.1)
     assert (session / "analysis" / "phase_difference.png").stat().st_size > 10_000

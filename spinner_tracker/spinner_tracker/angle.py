@@ -116,9 +116,6 @@ class RoiGeometry:
         phi = np.arange(N_PHI, dtype=np.float32) * np.float32(2.0 * math.pi / N_PHI)
         self.dx = (self.radii_px[:, None] * np.cos(phi)[None, :]).astype(np.float32)
         self.dy = (-self.radii_px[:, None] * np.sin(phi)[None, :]).astype(np.float32)
-        # Fourier basis of harmonics 0..K_MAX along the angle: [cos | -sin], (N_PHI, 2 (K_MAX + 1)).
-        k_phi = np.outer(phi.astype(np.float64), np.arange(K_MAX + 1))
-        self.basis = np.ascontiguousarray(np.hstack([np.cos(k_phi), -np.sin(k_phi)]).astype(np.float32))
 
     def crop(self, image: np.ndarray, u_px: float, v_px: float) -> tuple[np.ndarray, int, int] | None:
         """The square ROI centred on the nearest pixel, and its corner; None if it leaves the image."""
@@ -178,8 +175,9 @@ def polar_samples(w: np.ndarray, geometry: RoiGeometry, cx: float, cy: float) ->
 
 def spectrum_of(polar: np.ndarray, geometry: RoiGeometry) -> np.ndarray:
     """Radius-weighted angular Fourier coefficients r F[r, k], k = 0..K_MAX, of polar samples."""
-    parts = (polar @ geometry.basis).astype(np.float64)
-    return (parts[:, : K_MAX + 1] + 1j * parts[:, K_MAX + 1 :]) * geometry.radii_px[:, None]
+    # pocketfft rather than a product with a Fourier basis: exact in float64, and no BLAS thread pool (whose
+    # threads spin against each other on a loaded machine, 10x slower)
+    return np.fft.rfft(polar.astype(np.float64), axis=1)[:, : K_MAX + 1] * geometry.radii_px[:, None]
 
 
 def polar_spectrum(w: np.ndarray, geometry: RoiGeometry, cx: float, cy: float) -> np.ndarray:

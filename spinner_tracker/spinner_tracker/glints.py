@@ -27,7 +27,7 @@ GLINT_MARGIN = 0.08
 """A glint pixel is brighter than the body's plateau by this share of the contrast (and 4 noise sigmas)."""
 BINS = 36
 """Azimuth bins of the lamp's histogram (10 degrees)."""
-MIN_EVIDENCE_DN_PX = 500.0
+MIN_EVIDENCE_DN_PX = 200.0
 """Votes (excess DN summed over glint pixels) before a lamp is believed."""
 MIN_SHARE = 0.5
 """Share of the votes within one bin and its neighbours for a single lamp."""

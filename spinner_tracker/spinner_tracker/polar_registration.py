@@ -57,6 +57,11 @@ STEP_TOL_PX = 3e-2
 """... and the centre step below this (px)."""
 LAMP_HALF_WIDTH = math.radians(15.0)
 """Edges facing the lamp within this angle are left out of the fit (rad)."""
+TEMPLATE_SPREAD_RAD = math.radians(6.0)
+"""A frame joins the template only if it is turned at least this far (modulo 120 degrees) from every frame in it:
+a glint or a shadow fixed in the lab then sits on a different part of the body in each frame and is outvoted
+(a spinner at rest, as before the drive has ramped up, would otherwise print its glints into the template)."""
+SYMMETRY_RAD = 2.0 * math.pi / 3.0
 REBUILD_AT = (2, 3, 5)
 """Frames in the template at which it is rebuilt before it is full (building costs a few ms)."""
 NOISE_HISTORY = 60
@@ -99,6 +104,7 @@ class PolarTemplate:
         self.n_phi = polar.shape[1]
         self._first = polar.astype(np.float32)
         self._frames: list[np.ndarray] | None = [self._first]
+        self._frame_deltas = [0.0]
         self._max_frames = max(1, int(max_frames))
         self._sigmas: list[float] = []
         self.noise_sigma: float | None = None
@@ -250,7 +256,8 @@ class PolarTemplate:
 
     def accumulate(self, polar_about_body: np.ndarray | None, fit: Registration) -> None:
         """Note a trusted fit's residual sigma (``noise_sigma``: a low quantile of the last) and, until the template
-        is full, add the observation (sampled about its body centre) de-rotated by its delta.
+        is full, add the observation (sampled about its body centre) de-rotated by its delta, if it is turned by
+        ``TEMPLATE_SPREAD_RAD`` from the frames already in.
 
         The template is, per sample, the mean of its frames' values within ``SCREEN_SIGMAS``
         noise sigmas of their median: where a glint or a highlight sat on the body in one
@@ -262,6 +269,9 @@ class PolarTemplate:
         self.noise_sigma = float(np.quantile(self._sigmas, NOISE_QUANTILE))
         if self._frames is None or polar_about_body is None:
             return
+        if min(abs(math.remainder(fit.delta_rad - d, SYMMETRY_RAD)) for d in self._frame_deltas) < TEMPLATE_SPREAD_RAD:
+            return
+        self._frame_deltas.append(fit.delta_rad)
         spec = np.fft.rfft(polar_about_body.astype(np.float64), axis=1)
         k = np.arange(spec.shape[1])
         self._frames.append(np.fft.irfft(spec * np.exp(1j * k * fit.delta_rad), n=self.n_phi, axis=1)

@@ -71,3 +71,7 @@ def test_a_foreign_publisher_on_a_recorded_topic_is_flagged(tmp_path, occupants)
     flagged = [s for _, m in read_topic(session / "bag", "/diagnostics") for s in m.status
                if s.name == "run_supervisor: graph" and "/spinners/state from /chaos_impostor" in s.message]
     assert flagged and all(s.level == 2 for s in flagged)  # ERROR
+    from spinner_lab.analysis.analyze import analyze_recording
+
+    warned = analyze_recording(session, tmp_path / "analysis", plots=False).warnings
+    assert any("graph.yaml: nodes outside the run published" in w and "/chaos_impostor" in w for w in warned), warned

@@ -93,7 +93,8 @@ def live(tmp_path_factory) -> dict:
     tmp = tmp_path_factory.mktemp("live")
     port = _free_port()
     cfg = yaml.safe_load(default_run_path().read_text())
-    cfg.update(duration_s=60.0, view={"enabled": True, "host": "127.0.0.1", "port": port})
+    cfg.update(duration_s=60.0, view={"enabled": True, "host": "127.0.0.1", "port": port},
+               ros={"domain_id": int(os.environ["ROS_DOMAIN_ID"])})  # the test's direct subscriber sees the run
     (tmp / "run.yaml").write_text(yaml.safe_dump(cfg))
     session = tmp / "session"
     probe = Probe("test_live_view_probe")

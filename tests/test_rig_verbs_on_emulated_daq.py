@@ -101,7 +101,7 @@ def test_check_passes_on_a_commissioned_rig_and_names_what_does_not_fit(rig_dir)
     ok = _lab(rig_dir, emulator_env(rig_dir / "check.yaml", DEV), "check", "run.yaml")
     assert ok.returncode == 0, ok.stdout + ok.stderr
     rows = _rows(ok.stdout)
-    assert len(rows) == 10 and set(rows.values()) == {"OK"}, ok.stdout
+    assert len(rows) == 11 and set(rows.values()) == {"OK"} and "camera opens" in rows, ok.stdout
     assert "EMULATED-DSA s/n 0x00C0FFEE (simulated)" in ok.stdout and ok.stdout.strip().endswith("items OK")
     cases = [({**DEV, "events": [{"name": "disconnect", "at_s": 0.0, "channel": 0}]}, (), "sensors agree at rest"),
              ({**DEV, "serial_num": 0xBEEF}, (), "commissioning fits this rig"),

@@ -3,7 +3,7 @@
 Sections owned here: ``spinners`` (a list; each ``design``, ``chirality``, ``position_mm``,
 ``free_speed_rad_s``, ``theta0_rad``), ``sim`` (``output``, ``follow_shaker``, ``seed`` and
 the model and rendering assumptions ``gamma_ref_g``, ``free_speed_exponent``,
-``illumination_gradient``, ``jitter_mm``), ``camera`` (the rendered camera: ``width_px``,
+``illumination_gradient``, ``jitter_mm``, and ``method_torques``: ``direct`` or ``map``), ``camera`` (the rendered camera: ``width_px``,
 ``height_px``, ``px_per_mm``, ``frame_rate_hz``, ``noise_dn``, ``blur_px``, ``compressed``)
 and the top-level ``real_time_factor``. Read from the shaker's section: ``drive.frequency_hz``
 and ``drive.gamma_g`` (the simulator's own drive until a shaker/state arrives). Every value
@@ -31,7 +31,7 @@ SPINNER_KEYS = {"design": "designs", "chirality": "chiralities", "free_speed_rad
 
 SIM_KEYS = {"output": "output_mode", "follow_shaker": "follow_shaker", "seed": "seed", "gamma_ref_g": "gamma_ref_g",
             "free_speed_exponent": "free_speed_exponent", "illumination_gradient": "illumination_gradient",
-            "jitter_mm": "jitter_mm"}
+            "jitter_mm": "jitter_mm", "method_torques": "method_torques"}
 CAMERA_KEYS = {k: k for k in ("width_px", "height_px", "px_per_mm", "frame_rate_hz", "noise_dn", "blur_px")}
 COMPRESSED = ("png", "")
 """``camera.compressed``: also publish a lossless PNG copy of each frame, or not."""

@@ -84,9 +84,11 @@ def start_subscribers(cfg: RunConfig) -> list[str]:
     return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else [])
 
 
-HEARTBEAT_TIMEOUT_S = 0.3
+HEARTBEAT_TIMEOUT_S = 1.0
 """Wall seconds without the run's heartbeat after which the shaker on the rig cuts its drive (abort taper
-0.02 s and one block of DAQ latency later it is at zero: within 0.5 s of the last heartbeat)."""
+0.02 s and one block of DAQ latency later it is at zero: within about 1.2 s of the last heartbeat).
+0.3 s faulted healthy runs in CI (a Python heartbeat thread starved on a loaded 2-core machine); the
+supervisor's death is caught at once by the lifeline (parent watch), the heartbeat covers a hung one."""
 
 SIM_HEARTBEAT_TIMEOUT_S = 2.0
 """The same in simulation, in wall-equivalent seconds: nothing physical is driven there, and a loaded
@@ -97,7 +99,8 @@ def supervised_parameters(name: str, cfg: RunConfig) -> dict[str, Any]:
     """Parameters a run adds to a node because the run supervises it.
 
     The shaker takes the supervisor's ``shaker/heartbeat``: it starts its drive at the first
-    one and cuts it after :data:`HEARTBEAT_TIMEOUT_S` without one (:data:`SIM_HEARTBEAT_TIMEOUT_S`
+    one (unless ``autostart_on_heartbeat`` is false: a plan sets every set point itself) and cuts it
+    after :data:`HEARTBEAT_TIMEOUT_S` without one (:data:`SIM_HEARTBEAT_TIMEOUT_S`
     in simulation, counted on the simulated clock: times the real-time factor), unless the
     description's ``shaker.heartbeat_timeout_s`` says otherwise.
     """
@@ -106,7 +109,7 @@ def supervised_parameters(name: str, cfg: RunConfig) -> dict[str, Any]:
     timeout_s = HEARTBEAT_TIMEOUT_S
     if cfg.mode == "sim":
         timeout_s = SIM_HEARTBEAT_TIMEOUT_S * cfg.sim_params.get("real_time_factor", 1.0)
-    return {"autostart": False, "autostart_on_heartbeat": True,
+    return {"autostart": False, "autostart_on_heartbeat": cfg.shaker_params.get("autostart_on_heartbeat", True),
             "heartbeat_timeout_s": cfg.shaker_params.get("heartbeat_timeout_s") or timeout_s}  # a given one stays
 
 

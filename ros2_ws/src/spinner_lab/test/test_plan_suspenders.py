@@ -3,6 +3,7 @@ redone and the plan completes), or stops the plan when it lasts longer than the 
 
 import csv
 import json
+import os
 import subprocess
 import threading
 import time
@@ -23,6 +24,7 @@ def _plan(tmp_path, steps, inject, abort_after_s):
     raw["defaults"]["hold_revolutions"] = 2
     raw["run"]["shaker"] = {"inject": [inject]}  # the simulated DAQ fails once; the drive halts, FAULT latches
     raw["suspenders"]["abort_after_s"] = abort_after_s
+    raw["run"]["ros"] = {"domain_id": int(os.environ["ROS_DOMAIN_ID"])}  # the test's operator resets the fault
     path = tmp_path / "plan.yaml"
     path.write_text(yaml.safe_dump(raw))
     return path

@@ -73,6 +73,7 @@ def test_the_drive_has_one_range_on_the_shaker_and_the_simulator():
         ({"camera": {"width_px": 8}}, "camera.width_px = 8 is outside its range [16, 8192]"),
         ({"sim": {"seed": -1}}, "sim.seed = -1 is outside its range [0, 2147483647]"),
         ({"sim": {"jitter_mm": 3.0}}, "sim.jitter_mm = 3.0 is outside its range [0.0, 1.0]"),
+        ({"sim": {"method_torques": "fast"}}, "sim.method_torques = 'fast' is not one of 'direct', 'map'"),
         ({"tracker": {"queue_depth": 0}}, "tracker.queue_depth = 0 is outside its range [1, 10000]"),
         ({"tracker": {"method": "hough"}}, "tracker.method = 'hough' is not one of 'profile', 'ecc', 'moment'"),
         ({"mode": "rig"}, "mode = 'rig' is not one of 'sim', 'hardware'"),

@@ -5,7 +5,8 @@ directory or a bare ``.mcap``. Topic ``spinners/state`` (SpinnerStateArray) is r
 decoded by :meth:`spinner_lab.session.SessionReader.decoded_messages` (the definitions
 stored in the file), and, when present, ``sim/ground_truth`` (for the tracker-vs-truth
 error at identical header stamps). The spinners' free speed comes from the run
-description in ``run.yaml``. Damage gives what is readable, with warnings; unusable
+description in ``run.yaml``; a ``graph.yaml`` naming foreign publishers is a warning.
+Damage gives what is readable, with warnings; unusable
 input raises ValueError naming the file and the problem.
 """
 
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ..isolation import GRAPH_RECORD
 from ..run_config import spinners_of
 from ..session import SessionReader, resolve_bag
 from .pair import PairSeries, TrackingError
@@ -55,6 +57,22 @@ def run_free_speed(run_yaml: Path | None, warnings: list[str]) -> float | None:
         warnings.append(f"{run_yaml}: no usable run description ({exc}); free speed unknown")
         return None
     return float(np.mean([abs(s["free_speed_rad_s"]) for s in spinners]))
+
+
+def graph_warnings(run_yaml: Path | None, warnings: list[str]) -> None:
+    """Warn when the run's graph record (``graph.yaml`` beside ``run.yaml``) names publishers from outside
+    the run: their messages on the recorded topics may be in the recording (:mod:`spinner_lab.isolation`)."""
+    if run_yaml is None or not (path := run_yaml.parent / GRAPH_RECORD).is_file():
+        return
+    try:
+        foreign = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("foreign_publishers") or []
+        found = [f"{f['topic']} from {f['node']} (seen at {f['first_seen_s']} s)" for f in foreign]
+    except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError) as exc:
+        warnings.append(f"{path}: unreadable graph record ({exc}); whether the graph was the run's own is unknown")
+        return
+    if found:
+        warnings.append(f"{path}: nodes outside the run published on recorded topics: {'; '.join(found)}; "
+                        f"their messages may be in the recording")
 
 
 def _find_topic(topics: dict, suffix: str) -> str | None:
@@ -105,6 +123,7 @@ def load_session(path: str | Path, pair: tuple[int, int] | None = None) -> Sessi
     """A session's tracked pair (``pair`` ids, default the two seen most), its ground truth and tracking error."""
     states, truth, run_yaml, warnings = read_session_states(path)
     free = run_free_speed(run_yaml, warnings)
+    graph_warnings(run_yaml, warnings)
     tracked, stamps, ids = pair_from_states(states, free, STATE_TOPIC, warnings, pair)
     record = SessionRecord(tracked, warnings=warnings)
     if truth:

@@ -2,7 +2,10 @@
 
 The plan is validated whole before anything starts (every problem at once, exit 2). The
 plan's graph is started once, like a run (``run_nodes.process_specs`` + ``Supervisor``, in
-``DIR/attempt_<n>``, recorded), with the shaker waiting for the plan's set points; then a
+``DIR/attempt_<n>``, recorded) on a ROS domain of its own (claimed like a run's,
+:mod:`spinner_lab.isolation`, recorded in the attempt's ``graph.yaml``), with the run's monitor
+sending the shaker its heartbeat and watching the graph, and the shaker waiting for the plan's
+set points; then a
 bluesky RunEngine drives it step by step (``plan_steps``) through ophyd-async devices
 (``devices``). ``DIR`` holds ``plan.yaml``, ``results.csv`` (one row per finished step),
 ``events.jsonl`` (every bluesky document) and the attempts' sessions (each with its recording,
@@ -22,17 +25,25 @@ import threading
 import time
 from datetime import datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 from spinner_common.params import ConfigError
 from spinner_common.verbs import CliError, Verb
 
+from spinner_lab.isolation import RunGraph, ros_environment, write_graph_record
 from spinner_lab.plans import plan_file
 from spinner_lab.plans.outputs import EventStream, Progress, ResultsTable, finished_labels, live_table
 from spinner_lab.plans.plan_file import PlanConfig
-from spinner_lab.run_cli import DRAIN_S, _write_session_description
+from spinner_lab.run_cli import DRAIN_S, _write_session_description, claim_run_graph
 from spinner_lab.run_nodes import process_specs, resolve_executables
 from spinner_lab.supervisor import Supervisor
+
+if TYPE_CHECKING:
+    from spinner_lab.graph_watch import RunMonitor
+
+PLAN_NODE = "plan"
+"""The plan's own node (:class:`RosLink`): part of the graph, like the run's nodes."""
 
 START_TIMEOUT_S = 60.0
 """Wall seconds the graph has to show a shaker state and a pair state."""
@@ -66,8 +77,13 @@ class PlanRunner:
         if self.RE is not None and self.RE.state == "running":
             self.RE.request_pause(defer=False)
 
-    def _watch(self, supervisor: Supervisor, stop: threading.Event) -> None:
-        while not stop.wait(0.5):
+    def _watch(self, supervisor: Supervisor, monitor: RunMonitor, stop: threading.Event) -> None:
+        """The plan's supervising loop: keeps the monitor (heartbeat, graph watch) alive, stops on a dead node."""
+        while not stop.is_set():
+            monitor.elapsed_s(timeout_s=0.1)
+            for f in monitor.new_foreign():
+                print(f"spinner-lab plan: WARNING: a node that is not part of the plan is on its graph: "
+                      f"{f.describe()}", file=sys.stderr)
             dead = supervisor.exited()
             if dead:
                 d = dead[0]
@@ -75,10 +91,25 @@ class PlanRunner:
                 return
 
     def run(self) -> int:
-        """Run the plan; 0 when every step is done."""
+        """Run the plan on a ROS domain of its own; 0 when every step is done."""
+        session = next_attempt(self.plan_dir)
+        session.mkdir(parents=True)
+        try:
+            graph, claim = claim_run_graph(self.cfg.run, str(session))
+        except ValueError as exc:  # GraphBusy: what is in the way is named
+            print(f"spinner-lab plan: stopped: {exc}", file=sys.stderr)
+            return 1
+        try:
+            with ros_environment(graph):
+                return self._run_on_graph(session, graph)
+        finally:
+            claim.release()
+
+    def _run_on_graph(self, session: Path, graph: RunGraph) -> int:
         from bluesky import RunEngine
         from bluesky.run_engine import call_in_bluesky_event_loop
 
+        from spinner_lab.graph_watch import MONITOR_NODE, RunMonitor
         from spinner_lab.plans import devices as D
         from spinner_lab.plans.plan_steps import PlanDevices, plan
         from spinner_lab.plans.ros_link import RosLink
@@ -86,21 +117,27 @@ class PlanRunner:
 
         cfg = self.cfg
         done = finished_labels(self.plan_dir / "results.csv")
-        session = next_attempt(self.plan_dir)
-        session.mkdir(parents=True)
-        run = dataclasses.replace(cfg.run, shaker_params={**cfg.run.shaker_params, "autostart": False})
-        _write_session_description(session, run)
+        run = dataclasses.replace(cfg.run, shaker_params={**cfg.run.shaker_params, "autostart": False,
+                                                          "autostart_on_heartbeat": False})  # the plan sets the drive
+        _write_session_description(session, run, graph)
+        specs = process_specs(run, session)
+        run_nodes = [spec.name for spec in specs] + [PLAN_NODE]
+        node_names = [f"/{name}" for name in [*run_nodes, MONITOR_NODE]]
+        write_graph_record(session, graph, node_names)
+        print(f"spinner-lab plan: {graph.describe()}", file=sys.stderr)
         supervisor = Supervisor(session / "logs")
         old = {s: signal.signal(s, lambda signum, _f: self.request_stop(f"stopped by {signal.Signals(signum).name}"))
                for s in (signal.SIGINT, signal.SIGTERM)}
         watch_stop = threading.Event()
-        link = events = progress = pumping = None
+        link = events = progress = pumping = monitor = None
         status = 1
         try:
-            for spec in process_specs(run, session):
+            for spec in specs:
                 supervisor.start(spec)
-            threading.Thread(target=self._watch, args=(supervisor, watch_stop), daemon=True).start()
-            link = RosLink()
+            monitor = RunMonitor(graph, run.mode == "sim", run_nodes, run.record.records)
+            watching = threading.Thread(target=self._watch, args=(supervisor, monitor, watch_stop), daemon=True)
+            watching.start()
+            link = RosLink(PLAN_NODE)
             deadline = time.monotonic() + START_TIMEOUT_S
             while (link.shaker() is None or link.now_s() is None) and not self.stop_reasons:
                 if time.monotonic() > deadline:
@@ -138,14 +175,20 @@ class PlanRunner:
                 pumping.result(timeout=5.0)
             if progress is not None:
                 progress.close()
-            watch_stop.set()
             if link is not None:
                 try:
                     link.stop_shaker(timeout_s=5.0)
                 except (TimeoutError, RuntimeError):
                     pass
                 link.close()
+            if monitor is not None:
+                monitor.stopping = True  # the shaker keeps its heartbeat until it is stopped
             supervisor.stop_all(drain_s=DRAIN_S)
+            watch_stop.set()
+            if monitor is not None:
+                watching.join(timeout=5.0)
+                monitor.close()
+                write_graph_record(session, graph, node_names, monitor.foreign(), sorted(monitor.foreign_nodes))
             if events is not None:
                 events.close()
             for s, handler in old.items():

@@ -33,6 +33,9 @@ PARAMS = [
               "tracker's) before the simulated clock starts, so that nothing of the run is missed; TOPIC@NODE: a "
               "subscriber of that node name"),
     ParamSpec("wait_timeout_s", 60.0, "start anyway after this long waiting for subscribers, s", 0.0, 3600.0),
+    ParamSpec("max_frames_ahead", 0, "camera mode: frames published and not yet measured on spinners/state that "
+              "hold the simulated clock (no frame is lost to a slow tracker; 0: never hold)", 0, 1000),
+    ParamSpec("pace_timeout_s", 5.0, "wall seconds a held clock waits for a measurement before going on", 0.1, 600.0),
     ParamSpec("clock_step_s", 0.05, "simulated time between clock messages and model steps, s", 0.001, 1.0),
     ParamSpec("frame_rate_hz", 3.0, "camera frame rate (model mode: state rate), Hz", 0.01, 200.0),
     ParamSpec("width_px", 1280, "rendered frame width, px", 16, 8192),

@@ -1,14 +1,15 @@
 """The simulator's part of a run description -> the simulator node's parameters (ROS-free).
 
 Sections owned here: ``spinners`` (a list; each ``design``, ``chirality``, ``position_mm``,
-``free_speed_rad_s``, ``theta0_rad``), ``sim`` (``output``, ``follow_shaker``, ``seed`` and
-the model and rendering assumptions ``gamma_ref_g``, ``free_speed_exponent``,
-``illumination_gradient``, ``jitter_mm``, and ``method_torques``: ``direct`` or ``map``), ``camera`` (the rendered camera: ``width_px``,
-``height_px``, ``px_per_mm``, ``frame_rate_hz``, ``noise_dn``, ``blur_px``, ``compressed``)
-and the top-level ``real_time_factor``. Read from the shaker's section: ``drive.frequency_hz``
-and ``drive.gamma_g`` (the simulator's own drive until a shaker/state arrives). Every value
-is checked against the ParamSpecs the node declares (:mod:`spinner_sim.node_params`), the
-spacing of the spinners by the model's own check (:func:`spinner_sim.params.check_spacing`).
+``free_speed_rad_s``, ``theta0_rad``), ``sim`` (``output``, ``follow_shaker``, ``seed`` and the
+model and rendering assumptions ``gamma_ref_g``, ``free_speed_exponent``, ``illumination_gradient``,
+``jitter_mm``, and ``method_torques``: ``direct`` or ``map``), ``camera`` (the rendered camera:
+``width_px``, ``height_px``, ``px_per_mm``, ``frame_rate_hz``, ``noise_dn``, ``blur_px``,
+``compressed``) and the top-level ``real_time_factor``. Read from the shaker's section:
+``drive.frequency_hz`` and ``drive.gamma_g`` (the simulator's own drive until a shaker/state
+arrives). Every value is checked against the ParamSpecs the node declares
+(:mod:`spinner_sim.node_params`), the spacing of the spinners by the model's own check
+(:func:`spinner_sim.params.check_spacing`).
 """
 
 from __future__ import annotations

@@ -10,8 +10,9 @@ subscribes ``shaker/state``; service ``sim/reset``. All model and rendering logi
 
 Time: simulated time starts at the wall-clock time the node started (so recordings
 carry real dates) and advances ``real_time_factor`` times as fast as the wall
-clock. A rendered frame, its camera_info and its ground truth share one stamp:
-the exposure time.
+clock, or slower: with ``max_frames_ahead`` the clock is held while that many frames
+wait for their measurement on ``spinners/state`` (:mod:`spinner_sim.pacing`). A rendered
+frame, its camera_info and its ground truth share one stamp: the exposure time.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from spinner_common.node_utils import (
     diagnostic_status,
     ns_to_stamp,
     run_node,
+    stamp_to_ns,
 )
 from std_msgs.msg import Header
 
@@ -45,6 +47,7 @@ from spinner_interfaces.msg import ShakerState, SpinnerState, SpinnerStateArray
 from spinner_interfaces.srv import ResetSim
 
 from .node_params import LIVE_PARAMS, PARAMS, rig_params
+from .pacing import FramePacer
 from .render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose
 from .rig import DriveAssumption, SimRig
 
@@ -78,6 +81,10 @@ class SimNode(Node):
             self.pub_clock = self.create_publisher(ClockMsg, "/clock", QoSProfile(
                 depth=DATA_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(ShakerState, "shaker/state", self.on_shaker, 10)
+        self.pacer = FramePacer(self.v["max_frames_ahead"] if self.camera_mode else 0, self.v["pace_timeout_s"])
+        if self.pacer.max_ahead:
+            self.create_subscription(SpinnerStateArray, "spinners/state",
+                                     lambda m: self.pacer.measured(stamp_to_ns(m.header.stamp)), DATA_QOS_DEPTH)
         self.create_service(ResetSim, "sim/reset", self.on_reset)
         self.t0_ns = (time.time_ns() // 1_000_000_000) * 1_000_000_000
         self.frame_index = 0
@@ -168,6 +175,9 @@ class SimNode(Node):
             t_next = self.sim_target_s + step
             next_frame_t = self.frame_index * frame_period
             if next_frame_t <= t_next:
+                if not self.pacer.may_publish(time.monotonic()):  # held: the pacing restarts from here
+                    self.wall_start = time.monotonic() - self.sim_target_s / self.v["real_time_factor"]
+                    return
                 self.rig.advance_to(max(next_frame_t, self.rig.t_s))
                 self.publish_frame(next_frame_t)
                 self.frame_index += 1
@@ -191,6 +201,7 @@ class SimNode(Node):
 
     def publish_frame(self, t_s: float) -> None:
         header = Header(stamp=ns_to_stamp(self.stamp_ns(t_s)), frame_id=self.v["frame_id"])
+        self.pacer.published(self.stamp_ns(t_s))
         self.pub_truth.publish(self._states(header, "sim_ground_truth", 1.0))
         if not self.camera_mode:
             self.pub_state.publish(self._states(header, "sim_model", 1.0))
@@ -225,6 +236,8 @@ class SimNode(Node):
             "drive_gamma_g": f"{self.rig.gamma_g:.4f}", "following_shaker": self.shaker_seen,
             "shaker_state": self.shaker_state, "kernel_builds": self.rig.kernel_builds,
             "behind_real_time_factor_s": f"{lag:.3f}",
+            "frames_in_flight": self.pacer.in_flight, "clock_holds": self.pacer.holds,
+            "clock_hold_timeouts": self.pacer.timeouts,
             "render_ms_mean": f"{1e3 * float(np.mean(renders)):.2f}" if renders else "n/a",
         }
         msg = "running" if level == DIAG_OK else f"falling behind by {lag:.1f} simulated s"

@@ -68,6 +68,7 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
             "start_delay_s": START_DELAY_S,
             # the recorder and the tracker must be listening before the first frame
             "wait_for_subscribers": start_subscribers(cfg),
+            **({"max_frames_ahead": FRAMES_AHEAD} if cfg.measures_frames else {}),
         })
     return nodes
 
@@ -83,6 +84,10 @@ def start_subscribers(cfg: RunConfig) -> list[str]:
     waits = [f"{t}@recorder" for t in recorded if t in published and cfg.record.records(f"/{t}")]
     return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else [])
 
+
+FRAMES_AHEAD = 10
+"""A simulated run's camera holds its clock while this many frames wait for the tracker's measurement:
+no frame is lost when the machine is too loaded for the real-time factor (``spinner_sim.pacing``)."""
 
 HEARTBEAT_TIMEOUT_S = 1.0
 """Wall seconds without the run's heartbeat after which the shaker on the rig cuts its drive (abort taper

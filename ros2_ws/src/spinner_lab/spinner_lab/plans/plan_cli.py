@@ -181,12 +181,12 @@ class PlanRunner:
                 except (TimeoutError, RuntimeError):
                     pass
                 link.close()
+            watch_stop.set()  # the nodes are stopped on purpose now: not a reason to stop
             if monitor is not None:
                 monitor.stopping = True  # the shaker keeps its heartbeat until it is stopped
-            supervisor.stop_all(drain_s=DRAIN_S)
-            watch_stop.set()
-            if monitor is not None:
                 watching.join(timeout=5.0)
+            supervisor.stop_all(drain_s=DRAIN_S)
+            if monitor is not None:
                 monitor.close()
                 write_graph_record(session, graph, node_names, monitor.foreign(), sorted(monitor.foreign_nodes))
             if events is not None:

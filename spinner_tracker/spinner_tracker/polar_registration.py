@@ -57,7 +57,7 @@ STEP_TOL_PX = 3e-2
 """... and the centre step below this (px)."""
 LAMP_HALF_WIDTH = math.radians(15.0)
 """Edges facing the lamp within this angle are left out of the fit (rad)."""
-TEMPLATE_SPREAD_RAD = math.radians(6.0)
+TEMPLATE_SPREAD_RAD = math.radians(3.0)
 """A frame joins the template only if it is turned at least this far (modulo 120 degrees) from every frame in it:
 a glint or a shadow fixed in the lab then sits on a different part of the body in each frame and is outvoted
 (a spinner at rest, as before the drive has ramped up, would otherwise print its glints into the template)."""

@@ -102,6 +102,8 @@ class PolarTemplate:
     def __init__(self, polar: np.ndarray, radii_px: np.ndarray, max_frames: int):
         self.radii_px = np.asarray(radii_px, dtype=np.float64)
         self.n_phi = polar.shape[1]
+        phi = np.arange(self.n_phi) * (2.0 * math.pi / self.n_phi)
+        self._cos_phi, self._sin_phi = np.cos(phi), np.sin(phi)
         self._first = polar.astype(np.float32)
         self._frames: list[np.ndarray] | None = [self._first]
         self._frame_deltas = [0.0]
@@ -217,12 +219,14 @@ class PolarTemplate:
         fine = self.n_phi * OVERSAMPLE
         k = np.round((cols * OVERSAMPLE - delta_rad * fine / (2.0 * math.pi)) % fine).astype(np.intp) % fine
         t_r, t_psi = self.t_r[rows, k], self.t_psi[rows, k] / self.radii_px[rows]
-        phi = cols * (2.0 * math.pi / self.n_phi)
+        cos_phi, sin_phi = self._cos_phi[cols], self._sin_phi[cols]
         # grad w on screen = t_r (cos phi, sin phi) + t_psi / r (-sin phi, cos phi); the outward normal is -grad w
-        nx = -(t_r * np.cos(phi) - t_psi * np.sin(phi))
-        ny = -(t_r * np.sin(phi) + t_psi * np.cos(phi))
-        off = np.angle(np.exp(1j * (np.arctan2(ny, nx) - azimuth_rad)))
-        return (np.abs(off) < LAMP_HALF_WIDTH) & (np.hypot(nx, ny) > BAND_GRADIENT)
+        nx = -(t_r * cos_phi - t_psi * sin_phi)
+        ny = -(t_r * sin_phi + t_psi * cos_phi)
+        norm = np.hypot(nx, ny)
+        # within LAMP_HALF_WIDTH of the azimuth: the normal's component along it exceeds |n| cos(half width)
+        along = nx * math.cos(azimuth_rad) + ny * math.sin(azimuth_rad)
+        return (along > norm * math.cos(LAMP_HALF_WIDTH)) & (norm > BAND_GRADIENT)
 
     @staticmethod
     def _sector_start(residual: np.ndarray, jac: np.ndarray, sector: np.ndarray,

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 SATURATED_DN = 250
 """Pixel value at or above which an 8-bit pixel counts as saturated."""
@@ -161,6 +160,8 @@ class AnchorSet:
         centres = np.asarray([(b.u_px, b.v_px) for b in blobs])
         dist = np.hypot(anchors[:, None, 0] - centres[None, :, 0], anchors[:, None, 1] - centres[None, :, 1])
         cost = np.where(dist <= self.gate_px, dist, 1e9)
+        from scipy.optimize import linear_sum_assignment  # here: scipy.optimize costs every CLI start 0.7 s
+
         rows, cols = linear_sum_assignment(cost)
         for r, c in zip(rows, cols, strict=True):
             if dist[r, c] <= self.gate_px:

@@ -89,36 +89,45 @@ class Supervisor:
             return ""
 
     def stop_all(self, grace_s: float = 8.0, drain_s: float = 0.0) -> dict[str, int]:
-        """Stop every process, newest first; return each one's exit code.
+        """Stop every process in three stages; return each one's exit code.
 
-        ``drain_s`` is waited after each stop but the last, so that what the stopped process
-        sent just before (a last frame, its measurement) still reaches the processes after it.
+        First the newest (a run's source of the clock and the frames), then every process
+        between the newest and the oldest together (the tracker, the shaker, the live
+        nodes), last the oldest (the recorder). ``drain_s`` is waited after each stage but
+        the last, so that what a stage sent just before (a last frame, its measurement)
+        still reaches the stages after it. Stopping the middle stage together rather than one
+        by one keeps a run's shutdown to about two drains whatever its number of nodes.
         """
-        names = list(reversed(list(self._procs)))
-        for i, name in enumerate(names):
-            proc = self._procs[name]
-            if proc.poll() is None:
-                self._stop(proc, grace_s)
-                if drain_s > 0 and i < len(names) - 1:
-                    time.sleep(drain_s)
+        names = list(self._procs)
+        stages = [names[-1:], names[1:-1][::-1], names[:1]] if len(names) > 1 else [names]
+        stages = [stage for stage in stages if stage]
+        for i, stage in enumerate(stages):
+            running = [self._procs[n] for n in stage if self._procs[n].poll() is None]
+            self._stop(running, grace_s)
+            if running and drain_s > 0 and i < len(stages) - 1:
+                time.sleep(drain_s)
         return {name: proc.returncode for name, proc in self._procs.items()}
 
     def stop(self, name: str, grace_s: float = 8.0) -> int:
         """Stop one process (SIGINT, then SIGTERM, then SIGKILL); return its exit code."""
         proc = self._procs[name]
-        self._stop(proc, grace_s)
+        self._stop([proc], grace_s)
         return proc.returncode
 
     @staticmethod
-    def _stop(proc: subprocess.Popen, grace_s: float) -> None:
+    def _stop(procs: list[subprocess.Popen], grace_s: float) -> None:
+        """SIGINT to every process group, then SIGTERM to those left after ``grace_s``, then SIGKILL."""
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if proc.poll() is not None:
+            alive = [p for p in procs if p.poll() is None]
+            if not alive:
                 return
-            try:
-                os.killpg(proc.pid, sig)
-            except ProcessLookupError:
-                return
+            for proc in alive:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
             deadline = time.monotonic() + (grace_s if sig != signal.SIGKILL else 5.0)
-            while time.monotonic() < deadline and proc.poll() is None:
+            while time.monotonic() < deadline and any(p.poll() is None for p in alive):
                 time.sleep(0.05)
-        proc.wait()
+        for proc in procs:
+            proc.wait()

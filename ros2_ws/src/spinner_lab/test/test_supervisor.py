@@ -59,3 +59,24 @@ def test_stop_all_waits_between_stops_so_the_last_messages_drain(tmp_path):
     t0 = time.monotonic()
     assert sup.stop_all(grace_s=5.0, drain_s=1.0) == {"first": 0, "second": 0}
     assert time.monotonic() - t0 >= 1.0  # one pause, between the two stops
+
+
+STOP_CLOCK = (
+    "import signal, sys, time\n"
+    "signal.signal(signal.SIGINT, lambda *a: (print('stopped at', time.time(), flush=True), sys.exit(0)))\n"
+    "print('up', flush=True)\ntime.sleep(60)\n"
+)
+
+
+def test_stop_all_stops_the_newest_then_the_middle_together_then_the_oldest(tmp_path):
+    sup = Supervisor(tmp_path / "logs")
+    names = ["recorder", "monitor", "shaker", "tracker", "sim"]  # start order, as a run starts them
+    for name in names:
+        sup.start(_spec(name, STOP_CLOCK))
+    logs = {n: tmp_path / "logs" / f"{n}.log" for n in names}
+    assert _wait_for(lambda: all("up" in logs[n].read_text() for n in names))
+    assert sup.stop_all(grace_s=5.0, drain_s=1.0) == dict.fromkeys(names, 0)
+    at = {n: float(logs[n].read_text().split("stopped at")[1]) for n in names}
+    middle = [at[n] for n in ("monitor", "shaker", "tracker")]
+    assert min(middle) - at["sim"] >= 1.0 and at["recorder"] - max(middle) >= 1.0  # a drain after each stage
+    assert max(middle) - min(middle) < 0.5  # stopped together, not one drain apart

@@ -33,7 +33,6 @@ from spinner_common.verbs import CliError, Verb
 
 from spinner_lab.isolation import RunGraph, ros_environment, write_graph_record
 from spinner_lab.plans import plan_file
-from spinner_lab.plans.outputs import EventStream, Progress, ResultsTable, finished_labels, live_table
 from spinner_lab.plans.plan_file import PlanConfig
 from spinner_lab.run_cli import DRAIN_S, _write_session_description, claim_run_graph
 from spinner_lab.run_nodes import process_specs, resolve_executables
@@ -111,6 +110,7 @@ class PlanRunner:
 
         from spinner_lab.graph_watch import MONITOR_NODE, RunMonitor
         from spinner_lab.plans import devices as D
+        from spinner_lab.plans.outputs import EventStream, Progress, ResultsTable, finished_labels, live_table
         from spinner_lab.plans.plan_steps import PlanDevices, plan
         from spinner_lab.plans.ros_link import RosLink
         from spinner_lab.plans.suspenders import install_suspenders

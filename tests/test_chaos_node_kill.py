@@ -8,10 +8,21 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import time
 
 import pytest
-from chaos import alive, finish, kill_leftovers, read_topic, run_children, run_description, start_run, wait_for_clock
+from chaos import (
+    DomainNode,
+    alive,
+    finish,
+    kill_leftovers,
+    read_topic,
+    run_children,
+    run_description,
+    start_run,
+    wait_for_clock,
+)
+
+from spinner_interfaces.msg import ShakerState
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -21,15 +32,20 @@ def test_a_killed_node_stops_the_run_names_it_and_leaves_a_readable_session(tmp_
     output = "camera" if victim == "tracker" else "model"  # the tracker only runs on camera frames
     session = tmp_path / "session"
     run = start_run(run_description(tmp_path / "run.yaml", output=output), session)
-    procs = []
+    procs, listener = [], None
     try:
-        wait_for_clock(run, session)
+        graph = wait_for_clock(run, session)
         procs = run_children(run, 5 if output == "camera" else 4)
-        time.sleep(2.0)  # mid-run: data has been flowing into the recording for a while
+        listener = DomainNode(graph["domain_id"], "chaos_listener")
+        listener.listen(ShakerState, "shaker/state")
+        # mid-run: the shaker's states have been flowing into the recording for a while
+        assert listener.spin_until(lambda: len(listener.msgs["shaker/state"]) >= 20, 60.0)
         target = next(p for p in procs if f"__node:={victim}" in p.cmdline())
         target.send_signal(signal.SIGKILL)
         stdout, stderr = finish(run)
     finally:
+        if listener is not None:
+            listener.close()
         kill_leftovers(procs)
     assert run.returncode == 1, stderr[-3000:]
     assert f"node '{victim}' exited with code -9" in stderr

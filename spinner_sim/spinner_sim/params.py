@@ -25,8 +25,8 @@ from typing import Any
 import yaml
 from spinner_common.validate import finite, positive
 
+from .constants import ALPHA, G_MM_S2, MU_G_MM_S, RHO_G_MM3, SIGMA_G_S2
 from .outlines import DESIGNS, outline_radius_mm
-from .wave_force import ALPHA, G_MM_S2, MU_G_MM_S, RHO_G_MM3, SIGMA_G_S2
 
 __all__ = ["DESIGNS"]  # the designs are the shipped outlines' (spinner_sim.outlines); re-exported here
 

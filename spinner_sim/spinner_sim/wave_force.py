@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from spinner_common.validate import finite, non_negative, positive
 
+from .constants import ALPHA, G_MM_S2, MU_G_MM_S, RHO_G_MM3, SIGMA_G_S2
 from .special import h_minus1_plus_y1
 
 __all__ = [
@@ -47,11 +48,6 @@ __all__ = [
 ]
 
 # Paper constants (reference run of Fig. 2 / 5a; MODEL_NOTES.md "Units and parameters").
-RHO_G_MM3 = 0.0011495  # bath density, 1149.5 kg/m^3 (paper Appendix A; MODEL_NOTES table)
-SIGMA_G_S2 = 67.0  # surface tension, 0.067 N/m (paper Appendix A; MODEL_NOTES table)
-MU_G_MM_S = 0.01  # dynamic viscosity, 0.01 Pa s = 0.01 g/(mm s) (MODEL_NOTES table)
-ALPHA = 0.15  # wave-amplitude prefactor, F_0 = alpha m gamma (paper, model section and Appendix B)
-G_MM_S2 = 9810.0  # gravity as used by the authors' code (MODEL_NOTES table)
 
 NEWTON_PER_G_MM_S2 = 1e-6  # 1 g mm/s^2 = 1e-3 kg * 1e-3 m/s^2
 

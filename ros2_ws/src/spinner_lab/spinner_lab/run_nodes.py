@@ -85,7 +85,7 @@ def start_subscribers(cfg: RunConfig) -> list[str]:
     return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else [])
 
 
-FRAMES_AHEAD = 10
+FRAMES_AHEAD = 4
 """A simulated run's camera holds its clock while this many frames wait for the tracker's measurement:
 no frame is lost when the machine is too loaded for the real-time factor (``spinner_sim.pacing``)."""
 
@@ -123,6 +123,16 @@ def resolve_executables(cfg: RunConfig) -> dict[str, Path]:
     return {name: find_executable(pkg, exe) for name, (pkg, exe, _) in node_parameters(cfg).items()}
 
 
+NUMERIC_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread pools of numpy's BLAS: one thread per node, unless the user's environment says otherwise."""
+
+
+def single_threaded_numerics() -> dict[str, str]:
+    """Environment for a node: single-threaded BLAS. A run's nodes are several processes sharing the
+    cores; a pool of threads per process only oversubscribes them."""
+    return {name: "1" for name in NUMERIC_THREAD_VARIABLES if name not in os.environ}
+
+
 def process_specs(cfg: RunConfig, session_dir: Path) -> list[ProcessSpec]:
     """One ProcessSpec per node, parameter files written to ``session_dir/params``."""
     specs = []
@@ -136,5 +146,5 @@ def process_specs(cfg: RunConfig, session_dir: Path) -> list[ProcessSpec]:
         if name == "recorder":
             argv += ["--out", str(session_dir / "bag"), "--run-description", str(session_dir / "run.yaml")]
         argv += ["--ros-args", "-r", f"__node:={node_name}", "--params-file", str(pfile), *sim_time]
-        specs.append(ProcessSpec(name=name, argv=argv))
+        specs.append(ProcessSpec(name=name, argv=argv, env=single_threaded_numerics()))
     return specs

@@ -91,6 +91,8 @@ class RoiObservation:
     """Glint pixels' outward edge-normal azimuths (rad) and excess brightness (DN): votes for the lamp."""
     noise_dn: float = 0.0
     """The sensor's noise in the ROI's border, DN (``border_noise_dn``)."""
+    body_level_dn: float = 0.0
+    """Median of the pixels above half the given contrast, over the background, DN: the body's brightness."""
 
 
 @dataclass(frozen=True)
@@ -186,16 +188,24 @@ def polar_spectrum(w: np.ndarray, geometry: RoiGeometry, cx: float, cy: float) -
 
 
 def observe(
-    image: np.ndarray, geometry: RoiGeometry, u_px: float, v_px: float, contrast_dn: float, glints: bool = True
+    image: np.ndarray, geometry: RoiGeometry, u_px: float, v_px: float, contrast_dn: float, glints: bool = True,
+    body_ref_dn: float | None = None,
 ) -> RoiObservation | None:
     """Soft foreground, centre, polar spectrum and coarse angle of the ROI at (u, v); None off-image.
 
-    ``glints``: also collect the glint votes for the lamp's direction (glints.py)."""
+    ``glints``: also collect the glint votes for the lamp's direction (glints.py). ``body_ref_dn``: the
+    template's ``body_level_dn``; the contrast is then scaled by this frame's body level against it, so that
+    a lamp that flickers does not move the soft foreground's edges (a uniform outward shift of a chiral
+    outline's edges reads partly as a rotation)."""
     cropped = geometry.crop(image, u_px, v_px)
     if cropped is None:
         return None
     crop, u0, v0 = cropped
     background = border_median(crop)
+    lit = crop[crop > background + 0.5 * contrast_dn]
+    level = float(np.median(lit)) - background if lit.size else 0.0
+    if body_ref_dn is not None and level > 0.0:
+        contrast_dn *= level / body_ref_dn
     w = body_only(soft_foreground(crop, background, contrast_dn))
     moments = cv2.moments(w)
     area = moments["m00"]
@@ -213,7 +223,7 @@ def observe(
         mu3_angle_rad=float(np.angle(mu3)) / 3.0, symmetry=symmetry,
         saturated_fraction=saturated, weights=w, centre_in_roi=(cx, cy), polar=polar,
         glints=glint_votes(crop, w, background, contrast_dn) if glints else (np.empty(0), np.empty(0)),
-        noise_dn=border_noise_dn(crop),
+        noise_dn=border_noise_dn(crop), body_level_dn=level,
     )
 
 
@@ -274,6 +284,8 @@ class SpinnerTemplate:
     def __init__(self, first: RoiObservation, geometry: RoiGeometry, contrast_dn: float, template_frames: int):
         self.geometry = geometry
         self.contrast_dn = contrast_dn
+        self.body_level_dn = first.body_level_dn if first.body_level_dn > 0.0 else None
+        """The first view's body level (``RoiObservation.body_level_dn``): later views' contrast follows theirs."""
         self.mu3_angle_rad = first.mu3_angle_rad
         self.area_px = first.area_px
         self.saturated_fraction = first.saturated_fraction

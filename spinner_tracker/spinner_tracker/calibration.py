@@ -33,6 +33,9 @@ class Calibration:
     centre_mm: lab point (x, y) in mm seen at ``centre_px``.
     rotation_rad: on-screen rotation of the lab directions (counter-clockwise).
     mirror: True if the image is mirrored left-right (after the rotation).
+    lamp_azimuth_rad: the lamp's direction seen from the bath, counter-clockwise from the lab's x axis (rad),
+    as ``calibrate-camera`` measures it from the spinners' glints; None: not calibrated (the tracker learns
+    it from the glints as it goes, :mod:`spinner_tracker.glints`).
     """
 
     px_per_mm: float = 12.0
@@ -40,12 +43,15 @@ class Calibration:
     centre_mm: tuple[float, float] = (0.0, 0.0)
     rotation_rad: float = 0.0
     mirror: bool = False
+    lamp_azimuth_rad: float | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.px_per_mm) and self.px_per_mm > 0):
             raise ValueError(f"calibration.px_per_mm must be a positive number, got {self.px_per_mm!r}")
         if not math.isfinite(self.rotation_rad):
             raise ValueError(f"calibration.rotation_rad must be finite, got {self.rotation_rad!r}")
+        if self.lamp_azimuth_rad is not None and not math.isfinite(self.lamp_azimuth_rad):
+            raise ValueError(f"calibration.lamp_azimuth_rad must be finite or null, got {self.lamp_azimuth_rad!r}")
         for name in ("centre_px", "centre_mm"):
             value = getattr(self, name)
             if len(value) != 2 or not all(math.isfinite(float(c)) for c in value):
@@ -78,10 +84,20 @@ class Calibration:
         """A rotation increment counter-clockwise on screen -> counter-clockwise from above."""
         return self.angle_sign * angle_image_rad
 
+    def lab_to_image_direction(self, azimuth_rad: float) -> float:
+        """A lab direction (counter-clockwise from the lab's x axis, rad) as an image angle (CCW on screen, rad)."""
+        on_screen = azimuth_rad + self.rotation_rad
+        return math.pi - on_screen if self.mirror else on_screen
+
+    def image_to_lab_direction(self, angle_image_rad: float) -> float:
+        """An image angle (CCW on screen, rad) as a lab direction (CCW from the lab's x axis, rad, in [-pi, pi])."""
+        on_screen = math.pi - angle_image_rad if self.mirror else angle_image_rad
+        return math.remainder(on_screen - self.rotation_rad, 2.0 * math.pi)
+
     @classmethod
     def from_dict(cls, data: dict) -> Calibration:
         """Build from a mapping with the field names above (missing keys keep defaults)."""
-        known = {"px_per_mm", "centre_px", "centre_mm", "rotation_rad", "mirror"}
+        known = {"px_per_mm", "centre_px", "centre_mm", "rotation_rad", "mirror", "lamp_azimuth_rad"}
         unknown = set(data) - known
         if unknown:
             raise ValueError(f"calibration: unknown field(s) {sorted(unknown)}; known: {sorted(known)}")
@@ -91,6 +107,8 @@ class Calibration:
                 kwargs[key] = (float(value[0]), float(value[1]))
             elif key == "mirror":
                 kwargs[key] = bool(value)
+            elif key == "lamp_azimuth_rad":
+                kwargs[key] = None if value is None else float(value)
             else:
                 kwargs[key] = float(value)
         return cls(**kwargs)

@@ -27,14 +27,17 @@ positions (a rigid fit with the measured scale). Which blob is which spinner:
 of all assignments, the one where every chirality fits, then the designs'
 scales agree, then the positions fit, then without a mirror, then with the
 smallest rotation (an image cannot tell a mirrored camera from swapped
-enantiomers, nor two identical spinners turned by 180 degrees).
+enantiomers, nor two identical spinners turned by 180 degrees). The lamp's direction
+(``Calibration.lamp_azimuth_rad``, lab frame) is read from the spinners' glints over all
+frames (:mod:`spinner_tracker.glints`), when a single lamp stands out (else None: a ring
+light, or no glints); with it the tracker leaves the lit flanks out from the first frame.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import cv2
@@ -43,6 +46,7 @@ import numpy as np
 from spinner_tracker.angle import RoiGeometry, observe
 from spinner_tracker.calibration import Calibration
 from spinner_tracker.detection import Blob, find_blobs
+from spinner_tracker.glints import LampDirection
 from spinner_tracker.outline import check_against_outline
 
 UPSAMPLE = 8
@@ -286,6 +290,14 @@ def _spacing_scale(lab_mm: np.ndarray, image_px: np.ndarray) -> float | None:
     return float(np.sum(d_img[upper]) / np.sum(d_lab[upper]))
 
 
+def _vote_for_lamp(lamp: LampDirection, image: np.ndarray, blob: Blob, view: SpinnerView) -> None:
+    """Add a spinner's glints (rim pixels brighter than its body, :mod:`spinner_tracker.glints`) to the lamp's votes."""
+    obs = observe(image, RoiGeometry(blob.radius_px * 1.1 + 4.0), blob.u_px, blob.v_px,
+                  view.body_dn - view.background_dn)
+    if obs is not None:
+        lamp.update(*obs.glints)
+
+
 def calibrate(frames: list[np.ndarray], spinners: list[SpinnerSpec],
               limits: CalibrationLimits | None = None) -> CalibrationResult:
     """Calibrate from ``frames`` (mono8) showing ``spinners``; ValueError if they cannot be found."""
@@ -296,6 +308,7 @@ def calibrate(frames: list[np.ndarray], spinners: list[SpinnerSpec],
         raise ValueError("calibrate-camera needs at least one frame")
     n = len(spinners)
     tracks: list[list[SpinnerView]] = [[] for _ in range(n)]
+    lamp = LampDirection()
     reference: list[tuple[float, float]] | None = None
     last_blobs: list[Blob] = []
     for image in frames:
@@ -312,6 +325,7 @@ def calibrate(frames: list[np.ndarray], spinners: list[SpinnerSpec],
             view = measure_view(image, blobs[j])
             if view is not None:
                 tracks[i].append(view)
+                _vote_for_lamp(lamp, image, blobs[j], view)
         last_blobs = [blobs[j] for j in order]
     if reference is None or any(not t for t in tracks):
         raise ValueError(f"calibrate-camera: could not find {n} spinner(s) in any of the {len(frames)} frame(s) "
@@ -345,6 +359,8 @@ def calibrate(frames: list[np.ndarray], spinners: list[SpinnerSpec],
     _, perm, scales, scale, observed, mirror, rotation, centre_px, residual = best
     calibration = Calibration(px_per_mm=scale, centre_px=(float(centre_px[0]), float(centre_px[1])),
                               centre_mm=(0.0, 0.0), rotation_rad=rotation, mirror=mirror)
+    if lamp.azimuth_rad is not None:
+        calibration = replace(calibration, lamp_azimuth_rad=calibration.image_to_lab_direction(lamp.azimuth_rad))
     results = []
     for i, k in enumerate(perm):
         spec, m = spinners[k], mean[i]

@@ -7,7 +7,7 @@ Layout (``format_version`` 1)::
     created_utc: '2026-12-16T13:40:00Z'
     ok: true                         # every check passed
     camera: {source, vendor, model, serial_number, id, settings: {exposure_us, gain, frame_rate_hz, roi_px}}
-    calibration: {px_per_mm, centre_px, centre_mm, rotation_rad, mirror}   # spinner_tracker.calibration fields
+    calibration: {px_per_mm, centre_px, centre_mm, rotation_rad, mirror, lamp_azimuth_rad}   # Calibration's fields
     anchors_px: [[u, v], ...]        # spinner ids 1, 2, ... in the rig description's order
     anchors_mm: [[x, y], ...]        # the rig description's positions they were matched to
     spinners: [{id, design, px_per_mm, chirality_expected, chirality_observed, edge_blur_px, ...}]
@@ -61,7 +61,8 @@ def calibration_document(result: CalibrationResult, source: str, device_info: di
         "camera": {"source": source, **{k: v if isinstance(v, bool) else str(v) for k, v in device_info.items()},
                    "settings": {k: v for k, v in dataclasses.asdict(settings).items() if v is not None}},
         "calibration": {"px_per_mm": cal.px_per_mm, "centre_px": cal.centre_px, "centre_mm": cal.centre_mm,
-                        "rotation_rad": cal.rotation_rad, "mirror": cal.mirror},
+                        "rotation_rad": cal.rotation_rad, "mirror": cal.mirror,
+                        "lamp_azimuth_rad": cal.lamp_azimuth_rad},
         "anchors_px": [s.anchor_px for s in result.spinners],
         "anchors_mm": [s.anchor_mm for s in result.spinners],
         "spinners": [dataclasses.asdict(s) for s in result.spinners],

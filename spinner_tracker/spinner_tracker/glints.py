@@ -66,20 +66,24 @@ def glint_votes(crop: np.ndarray, w: np.ndarray, background_dn: float,
 
 
 class LampDirection:
-    """A histogram of glint votes over all frames and spinners; ``azimuth_rad`` once a single lamp stands out."""
+    """A histogram of glint votes over all frames and spinners; ``azimuth_rad`` once a single lamp stands out.
 
-    def __init__(self) -> None:
+    ``known_azimuth_rad``: the lamp's image azimuth from the camera calibration (``Calibration.lamp_azimuth_rad``,
+    measured by ``calibrate-camera``): then it is known from the first frame and no votes are taken."""
+
+    def __init__(self, known_azimuth_rad: float | None = None) -> None:
         self.votes = np.zeros(BINS)
-        self.azimuth_rad: float | None = None
+        self.azimuth_rad: float | None = known_azimuth_rad
+        self.calibrated = known_azimuth_rad is not None
 
     @property
     def wants_votes(self) -> bool:
-        """False once a lamp is known from plenty of votes (``ENOUGH_EVIDENCE_DN_PX``)."""
-        return self.azimuth_rad is None or float(self.votes.sum()) < ENOUGH_EVIDENCE_DN_PX
+        """False for a calibrated lamp, and once a lamp is known from plenty of votes (``ENOUGH_EVIDENCE_DN_PX``)."""
+        return not self.calibrated and (self.azimuth_rad is None or float(self.votes.sum()) < ENOUGH_EVIDENCE_DN_PX)
 
     def update(self, azimuths_rad: np.ndarray, excess_dn: np.ndarray) -> None:
-        """Add one ROI's votes and re-decide."""
-        if not len(azimuths_rad):
+        """Add one ROI's votes and re-decide (a calibrated lamp stays)."""
+        if self.calibrated or not len(azimuths_rad):
             return
         index = np.floor((np.asarray(azimuths_rad) % (2 * math.pi)) / (2 * math.pi) * BINS).astype(int) % BINS
         self.votes += np.bincount(index, np.asarray(excess_dn, dtype=float), BINS)

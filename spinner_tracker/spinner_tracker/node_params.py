@@ -10,6 +10,7 @@ parameter's default (:func:`tracker_config`). A camera calibration file
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Set
 from pathlib import Path
 from typing import Any
@@ -36,6 +37,10 @@ PARAMS = [
     ParamSpec("centre_v_px", -1.0, "image row seeing the lab origin (< 0: the image centre)", -1.0, 1e5),
     ParamSpec("rotation_rad", 0.0, "on-screen rotation of the lab axes, rad (CCW)", -7.0, 7.0),
     ParamSpec("mirror", False, "the camera image is mirrored left-right"),
+    ParamSpec("lamp_known", False, "the lamp's direction is known (lamp_azimuth_deg; calibrate-camera measures it); "
+              "false: learnt from the spinners' glints as the run goes"),
+    ParamSpec("lamp_azimuth_deg", 0.0, "the lamp's direction seen from the bath, degrees CCW from the lab's x axis "
+              "(used with lamp_known)", -360.0, 360.0),
     ParamSpec("anchors_x_mm", [0.0], "lab x of each spinner anchor (magnet), mm; ids follow this order"),
     ParamSpec("anchors_y_mm", [0.0], "lab y of each spinner anchor, mm"),
     ParamSpec("auto_anchors", False, "ignore anchors_*: number the blobs of the first frame left to right"),
@@ -107,6 +112,8 @@ def tracker_config(v: dict[str, Any], given: Set[str], width_px: int, height_px:
         cal["rotation_rad"] = v["rotation_rad"]
     if param_wins("mirror", "mirror"):
         cal["mirror"] = v["mirror"]
+    if "lamp_known" in given or "lamp_azimuth_rad" not in yaml_cal:
+        cal["lamp_azimuth_rad"] = math.radians(v["lamp_azimuth_deg"]) if v["lamp_known"] else None
     changes: dict[str, Any] = {"calibration": dataclasses.replace(base.calibration, **cal)}
     if "method" in given or "method" not in raw:
         changes["method"] = v["method"]

@@ -113,7 +113,8 @@ class Tracker:
         self.last_check: FrameCheck | None = None
         self.last_t_s: float | None = None
         self.warnings: list[str] = []
-        self.lamp = LampDirection()
+        lamp = cal.lamp_azimuth_rad  # calibrated: known from the first frame, when a flank first lights up
+        self.lamp = LampDirection(None if lamp is None else cal.lab_to_image_direction(lamp))
 
     def _create_spinners(self) -> None:
         assert self.anchors.anchors_px is not None
@@ -158,9 +159,10 @@ class Tracker:
         template = spinner.template
         assert template is not None
         votes = self.lamp.wants_votes
-        obs = observe(image, template.geometry, blob.u_px, blob.v_px, template.contrast_dn, votes)
+        level = template.body_level_dn
+        obs = observe(image, template.geometry, blob.u_px, blob.v_px, template.contrast_dn, votes, level)
         if obs is not None and math.hypot(obs.u_px - blob.u_px, obs.v_px - blob.v_px) > 2.0:
-            obs = observe(image, template.geometry, obs.u_px, obs.v_px, template.contrast_dn, votes)
+            obs = observe(image, template.geometry, obs.u_px, obs.v_px, template.contrast_dn, votes, level)
         if obs is None:
             return self._coast(spinner, t_s, ("edge",))
         self.lamp.update(*obs.glints)

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import datetime as dt
+import math
 
 import numpy as np
 import pytest
 from spinner_sim.outlines import load_outline
+from spinner_sim.realism import CameraRealism
 from spinner_sim.render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose
 from spinner_tracker.camera_calibration import SpinnerSpec, calibrate
 from spinner_tracker.camera_calibration_file import (
@@ -75,3 +77,14 @@ def test_the_calibration_file_reads_back(tmp_path):
     (tmp_path / "bad.yaml").write_text("kind: something else\n")
     with pytest.raises(ValueError, match="not a 'spinner-lab camera calibration' file"):
         read_calibration_file(tmp_path / "bad.yaml")
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_the_lamps_direction_is_read_from_the_glints_in_the_lab_frame(mirror):
+    camera = CameraModel(576, 400, 12.0, rotation_rad=0.3, mirror=mirror)
+    renderer = FrameRenderer(camera, SceneStyle(seed=4), CameraRealism(glint_dn=60.0, lamp_azimuth_deg=-50.0))
+    frames = [renderer.render([SpinnerPose("main", 1, p, 0.4 * i + k) for k, p in enumerate(POSITIONS_MM)], i)
+              for i in range(3)]
+    lamp = calibrate(frames, specs()).calibration.lamp_azimuth_rad
+    assert lamp is not None and math.degrees(lamp) == pytest.approx(-50.0, abs=4.0)
+    assert calibrate(frames_of(camera, count=1), specs()).calibration.lamp_azimuth_rad is None  # no glints

@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 from spinner_tracker.calibration import Calibration
 
@@ -42,3 +43,26 @@ def test_bad_scale_and_unknown_keys_are_rejected_by_name():
         Calibration(px_per_mm=0.0)
     with pytest.raises(ValueError, match="unknown"):
         Calibration.from_dict({"px_per_m": 3})
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_a_lab_direction_points_on_screen_where_the_pixels_say(mirror):
+    cal = Calibration(px_per_mm=1.0, centre_px=(0.0, 0.0), rotation_rad=0.7, mirror=mirror)
+    azimuth = 2.5
+    u, v = cal.mm_to_px(math.cos(azimuth), math.sin(azimuth))
+    on_screen = cal.lab_to_image_direction(azimuth)
+    assert (math.cos(on_screen), math.sin(on_screen)) == pytest.approx((u, -v))  # CCW on screen: (u, -v)
+    assert cal.image_to_lab_direction(on_screen) == pytest.approx(azimuth)
+
+
+def test_a_calibrated_lamp_is_known_from_the_first_frame_and_takes_no_votes():
+    from spinner_tracker.config import TrackerConfig
+    from spinner_tracker.tracker import Tracker
+
+    cal = Calibration(rotation_rad=0.2, mirror=True, lamp_azimuth_rad=0.6)
+    assert Calibration.from_dict({"lamp_azimuth_rad": 0.6, "rotation_rad": 0.2, "mirror": True}) == cal
+    lamp = Tracker(TrackerConfig(calibration=cal)).lamp
+    assert lamp.azimuth_rad == pytest.approx(math.pi - 0.8) and not lamp.wants_votes
+    lamp.update(np.full(50, 2.0), np.full(50, 100.0))  # glints elsewhere do not move a calibrated lamp
+    assert lamp.azimuth_rad == pytest.approx(math.pi - 0.8)
+    assert Tracker().lamp.azimuth_rad is None and Tracker().lamp.wants_votes  # not calibrated: learnt

@@ -38,3 +38,14 @@ def test_without_a_yaml_the_parameters_defaults_hold():
     cfg = tracker_config(DEFAULTS, set(), 640, 480)
     assert (cfg.calibration.px_per_mm, cfg.calibration.centre_px) == (12.0, (319.5, 239.5))
     assert cfg.method == "profile" and cfg.anchors_mm == ((0.0, 0.0),) and cfg.initial_theta_rad is None
+
+
+def test_the_lamp_comes_from_the_parameters_when_given_else_from_the_calibration(tmp_path):
+    path = tmp_path / "t.yaml"
+    path.write_text(yaml.safe_dump({"calibration": {"lamp_azimuth_rad": 1.0}}))
+    v = {**DEFAULTS, "config_file": str(path)}
+    assert tracker_config(v, {"config_file"}, 640, 480).calibration.lamp_azimuth_rad == 1.0
+    known = {**v, "lamp_known": True, "lamp_azimuth_deg": 35.0}
+    cal = tracker_config(known, {"config_file", "lamp_known", "lamp_azimuth_deg"}, 640, 480).calibration
+    assert cal.lamp_azimuth_rad == pytest.approx(0.6108652)
+    assert tracker_config(DEFAULTS, set(), 640, 480).calibration.lamp_azimuth_rad is None

@@ -34,6 +34,8 @@ from typing import Any
 import yaml
 from spinner_common.params import ConfigError, ParamSpec, checked_value
 from spinner_common.rig import apply_rig, fluid_problems
+from spinner_sim.node_params import PARAMS as SIM_PARAMS
+from spinner_sim.node_params import camera_realism
 from spinner_sim.outlines import outline_file
 
 from shaker_bridge import run_section as shaker_section
@@ -189,12 +191,24 @@ def from_dict(raw: Any, base_dir: Path | None = None) -> RunConfig:
             problems += exc.problems
     if own["mode"] == "hardware" and "tracker" in node_params:  # the designs' outlines: the tracker's reference
         node_params["tracker"]["outline_paths"] = [str(outline_file(s["design"])) for s in description["spinners"]]
+    if own["mode"] == "sim" and {"tracker", "sim"} <= set(node_params):
+        node_params["tracker"] = _with_simulated_lamp(node_params["tracker"], node_params["sim"])
     if problems:
         raise ConfigError(problems)
     return RunConfig(name=own["name"], mode=own["mode"], duration_s=own["duration_s"], settle_s=own["settle_s"],
                      record=record, interlocks=interlocks, description=description,
                      shaker_params=node_params["shaker"], sim_params=node_params["sim"],
                      tracker_params=node_params["tracker"], ros=ros, view=view)
+
+
+def _with_simulated_lamp(tracker: dict[str, Any], sim: dict[str, Any]) -> dict[str, Any]:
+    """The tracker's parameters given the rendered lamp's direction, as a camera calibration gives the rig's
+    (``calibrate-camera``): the simulated equivalent of a calibrated set-up. A tracker section that sets
+    ``lamp_known`` itself keeps its own."""
+    if "lamp_known" in tracker:
+        return tracker
+    realism = camera_realism({**{p.name: p.default for p in SIM_PARAMS}, **sim}, set(sim))
+    return {**tracker, "lamp_known": True, "lamp_azimuth_deg": float(realism.lamp_azimuth_deg)}
 
 
 def load(path: Path | None = None) -> RunConfig:

@@ -42,6 +42,13 @@ def test_hardware_tracks_against_the_designs_outlines_and_no_theta0_reaches_the_
     assert "initial_theta_rad" not in hardware  # the description's theta0_rad is the simulator's, never the rig's
     sim = from_dict(_run("sim")).tracker_params
     assert sim["initial_theta_rad"] == [0.5, 0.8] and "theta_reference" not in sim
+    # the simulated camera's lamp is known to its tracker, as a calibration gives the rig's; on the rig it is not
+    assert (sim["lamp_known"], sim["lamp_azimuth_deg"]) == (True, 35.0) and "lamp_known" not in hardware
+    moved = _run("sim")
+    moved["camera"] = {**moved.get("camera", {}), "lamp_azimuth_deg": -20.0}
+    assert from_dict(moved).tracker_params["lamp_azimuth_deg"] == -20.0
+    moved["tracker"] = {"lamp_known": False}
+    assert from_dict(moved).tracker_params["lamp_known"] is False  # the tracker section's own word stands
 
 
 def test_the_calibration_file_gives_the_scale_and_must_agree_with_a_stated_one(tmp_path):

@@ -195,8 +195,7 @@ def observe(
 
     ``glints``: also collect the glint votes for the lamp's direction (glints.py). ``body_ref_dn``: the
     template's ``body_level_dn``; the contrast is then scaled by this frame's body level against it, so that
-    a lamp that flickers does not move the soft foreground's edges (a uniform outward shift of a chiral
-    outline's edges reads partly as a rotation)."""
+    the soft foreground's levels follow a flickering lamp (measured: the default run's worst early frames)."""
     cropped = geometry.crop(image, u_px, v_px)
     if cropped is None:
         return None

@@ -10,9 +10,10 @@ px/mm replaces ``camera.px_per_mm``), ``method``, the image calibration (``centr
 ``position_mm`` (the anchors) and, in simulation, ``theta0_rad`` (the angles at the first
 frame). On hardware nothing gives theta(0): angles are measured against the designs'
 outlines (``theta_reference: outline``) and each spinner's chirality is checked against
-its design (``expected_chirality``). The lamp's direction (``lamp_known``, ``lamp_azimuth_deg``) is the
-calibration's on the rig; in simulation ``spinner_lab.run_config`` gives the rendered lamp's. Every value is checked against the ParamSpecs the node declares
-(:mod:`spinner_tracker.node_params`).
+its design (``expected_chirality``). The lamp's direction (``lamp_known``,
+``lamp_azimuth_deg``) is the calibration's on the rig; in simulation
+``spinner_lab.run_config`` gives the rendered lamp's. Every value is checked against the
+ParamSpecs the node declares (:mod:`spinner_tracker.node_params`).
 """
 
 from __future__ import annotations

@@ -239,7 +239,11 @@ class ShakerController:
         self._last_heartbeat_s = self.t_s if t_s is None else float(t_s)
 
     def set_drive(self, f_hz: float, gamma_g: float, ramp_g_s: float | None = None) -> tuple[bool, str]:
-        """Request a set point; returns (accepted, reason). Refused during FAULT, outside maps or ceiling."""
+        """Request a set point; returns (accepted, reason). Refused during FAULT, outside maps or ceiling.
+
+        It supersedes a stop requested before it (:meth:`request_stop`) and not yet applied.
+        """
+        self._stop_request = None
         if self.state is ShakerState.FAULT:
             return False, f"fault latched ({self.fault.code.value if self.fault else '?'}): reset_fault() first"
         if not (math.isfinite(f_hz) and f_hz > 0):

@@ -84,3 +84,6 @@ def test_operator_stop_reaches_zero_drive_within_its_taper_after_the_queued_bloc
     assert np.all(played[lead + round(0.02 * ctl.fs):] == 0.0)
     assert recs[-1][0].state is ShakerState.IDLE
     assert not ctl.stop(within_s=-1.0)[0]
+    ctl.request_stop(0.02)  # from another thread; a set point given after it supersedes it
+    assert ctl.set_drive(90.0, 0.5)[0]
+    assert run_for(ctl, 0.5)[-1][0].state is ShakerState.RAMPING

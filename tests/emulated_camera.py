@@ -17,8 +17,10 @@ through ``gi`` is freed when the call returns and the camera thread then crashes
 it (segmentation fault; fixed upstream in 0.9.1 with a destroy notifier).
 
 In a test: ``with FakeSpinnerCamera(scene) as cam: AravisSource(cam.device, ...)``.
-For processes: ``python tests/emulated_camera.py --scene scene.yaml`` prints
-``ready DEVICE SERIAL`` once it streams and runs until SIGINT/SIGTERM. Only one fake
+For processes: ``python tests/emulated_camera.py --scene scene.yaml [--records frames.csv]`` prints
+``ready DEVICE SERIAL`` once it streams and runs until SIGINT/SIGTERM; with ``--records`` it
+then writes what it drew (:func:`write_records`: raw frame id, scene time, each spinner's
+rendered angle), for a test to judge a tracker that ran in another process. Only one fake
 camera can hold 127.0.0.1:3956, so a file lock serialises concurrent test sessions.
 """
 
@@ -332,6 +334,21 @@ class FakeSpinnerCamera:
             self._lock_file = None
 
 
+def write_records(path: Path, camera: FakeSpinnerCamera) -> None:
+    """CSV of every frame drawn: ``raw_frame_id, t_s, theta_1_rad, ...`` (the angles the renderer drew)."""
+    lines = ["raw_frame_id,t_s," + ",".join(f"theta_{i}_rad" for i in range(1, len(camera.scene.spinners) + 1))]
+    for r in list(camera.records):
+        thetas = ",".join(f"{p.theta_rad:.12g}" for p in camera.poses_at(r.t_s))
+        lines.append(f"{r.raw_frame_id},{r.t_s:.6f},{thetas}")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def read_records(path: Path) -> dict[int, tuple[float, np.ndarray]]:
+    """{raw frame id: (scene time s, rendered angles rad)} from :func:`write_records` (the last frame of an id)."""
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {int(row[0]): (float(row[1]), row[2:]) for row in data}
+
+
 def _acquire_lock(path: Path) -> object:
     handle = open(path, "w")  # held open for the camera's lifetime
     deadline = time.monotonic() + LOCK_TIMEOUT_S
@@ -351,6 +368,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene", type=Path, required=True, help="scene YAML (see Scene.from_dict)")
     parser.add_argument("--serial", default="SPIN0001")
     parser.add_argument("--interface", default="127.0.0.1")
+    parser.add_argument("--records", type=Path, help="write what was drawn here at exit (write_records)")
     args = parser.parse_args(argv)
     scene = Scene.from_dict(yaml.safe_load(args.scene.read_text()) or {})
     stop = threading.Event()
@@ -361,6 +379,8 @@ def main(argv: list[str] | None = None) -> int:
         while not stop.wait(0.5):
             pass
         errors = camera.errors
+    if args.records is not None:
+        write_records(args.records, camera)
     for error in errors[:5]:
         print(f"fill error: {error}", file=sys.stderr)
     return 1 if errors else 0

@@ -6,17 +6,22 @@ from __future__ import annotations
 import os
 import re
 import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from emulated_camera import read_records, require_aravis
 from emulated_daq import emulator_env, read_output_log
 from probe import Probe
 from rosproc import stop
 from shaker_bridge.backends.sim import SimBackend, SimPlant
 from shaker_bridge.drive_map import DEFAULT_SIM_MAP
+from spinner_common.phase import classify
 from spinner_lab.run_nodes import find_executable
+from spinner_lab.session.reader import SessionReader
 
 from spinner_interfaces.msg import ShakerState
 
@@ -112,27 +117,100 @@ def test_check_passes_on_a_commissioned_rig_and_names_what_does_not_fit(rig_dir)
         assert bad.returncode == 1 and [k for k, v in rows.items() if v == "FAIL"] == [item], bad.stdout
 
 
-def test_a_hardware_run_on_the_emulated_daq_preflights_holds_and_records_its_devices(rig_dir):
-    unplugged = emulator_env(rig_dir / "run-daq.yaml", {**DEV, "events": [{"name": "disconnect", "at_s": 0.0,
-                                                                           "channel": 1}]})
-    refused = _lab(rig_dir, unplugged, "run", "run.yaml", "--out", "refused", "--no-analysis")
-    assert refused.returncode == 1 and "preflight failed" in refused.stderr and not (rig_dir / "refused").exists()
-    env = emulator_env(rig_dir / "run-daq.yaml", {**DEV, "clock": "realtime"})
-    done = _lab(rig_dir, env, "run", "run.yaml", "--out", "session", "--no-analysis", "--max-age-days", "1")
-    assert "commissioning fits this rig" in done.stderr, done.stderr  # the preflight table
-    assert (rig_dir / "session" / "run.yaml").exists(), done.stderr
-    session = yaml.safe_load((rig_dir / "session" / "run.yaml").read_text())
-    assert session["devices"]["daq"]["serial_num"] == "0x00C0FFEE" and "daq" in session["emulated_devices"]
-    assert session["run"]["rig"]["name"] == "rig-test" and session["run"]["fluid"]["name"] == "water-glycerol"
-    from spinner_lab.session.reader import SessionReader
+CAMERA = {"width_px": 576, "height_px": 240, "px_per_mm": 11.7, "centre_mm": [-0.6, 0.4], "rotation_rad": -0.02}
+DRIVE = {"frequency_hz": 90.0, "gamma_g": 1.6}
+SCENE_SPINNERS = [{"position_mm": [-14.0, 0.0], "theta0_rad": 0.0, "omega_rad_s": 0.6},
+                  {"position_mm": [14.0, 0.0], "theta0_rad": 0.8, "omega_rad_s": 0.6}]
+"""What the emulated camera sees: two co-chiral main spinners 28 mm apart moved by the paper's model at the
+run's drive (1.6 g at 90 Hz; free speed 0.6 rad/s, so that 60 s hold about six revolutions): anti-phase."""
+CAMERA_FPS = 5.0
 
-    states = [m.message for m in SessionReader(rig_dir / "session" / "bag").decoded_messages({"/shaker/state"})]
+
+def _camera_run(rig_dir, calibration: str) -> None:
+    """run-camera.yaml: the commissioned rig, the Aravis camera, 60 s at the scene's drive."""
+    run = {"name": "hw-camera", "mode": "hardware", "rig": "rig.yaml", "duration_s": 60.0, "settle_s": 3.0,
+           "drive": {**DRIVE, "ramp_g_s": 1.0}, "camera": {"frame_rate_hz": CAMERA_FPS},
+           "tracker": {"source": "aravis:127.0.0.1", "calibration_file": calibration},
+           "spinners": [{"design": "main", "chirality": 1, "position_mm": s["position_mm"],
+                         "free_speed_rad_s": s["omega_rad_s"]} for s in SCENE_SPINNERS]}
+    (rig_dir / "run-camera.yaml").write_text(yaml.safe_dump(run))
+
+
+def test_a_hardware_run_on_the_emulated_daq_and_camera_preflights_holds_tracks_and_is_classified(rig_dir):
+    """The issue's headline: ``spinner-lab run`` with ``mode: hardware``, the real nidaqmx backend over the emulated
+    DAQ (wall-clock sample clock, the plant behind it) and the real Aravis source over Aravis's fake camera in a
+    process of its own (rendered spinners behind its fill hook): preflight first (a FAIL starts nothing), 60 s
+    held within the sim backend's figure, tracked against the outline with no slip, analysed, and recorded as
+    emulated on both devices."""
+    require_aravis()
+    scene = {"camera": CAMERA, "style": {"seed": 4}, "model": {"drive": DRIVE},
+             "spinners": [{"design": "main", "chirality": 1, **s} for s in SCENE_SPINNERS]}
+    (rig_dir / "scene.yaml").write_text(yaml.safe_dump(scene))
+    camera = subprocess.Popen([sys.executable, str(Path(__file__).parent / "emulated_camera.py"), "--scene",
+                               "scene.yaml", "--serial", "RIGCAM01", "--records", "frames.csv"], cwd=rig_dir,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        assert camera.stdout.readline().startswith("ready 127.0.0.1 RIGCAM01"), camera.stderr.read()
+        calibrated = _lab(rig_dir, {}, "calibrate-camera", "--source", "aravis:127.0.0.1", "--frame-rate-hz",
+                          str(CAMERA_FPS), "--frames", "3", "--spinner", "main,+1,-14,0", "--spinner", "main,+1,14,0",
+                          "--out", "camera_calibration.yaml")
+        assert calibrated.returncode == 0, calibrated.stdout + calibrated.stderr
+        _camera_run(rig_dir, "camera_calibration.yaml")
+        unplugged = emulator_env(rig_dir / "run-daq.yaml", {**DEV, "events": [{"name": "disconnect", "at_s": 0.0,
+                                                                               "channel": 1}]})
+        refused = _lab(rig_dir, unplugged, "run", "run-camera.yaml", "--out", "refused", "--no-analysis")
+        assert refused.returncode == 1 and "preflight failed (sensors agree at rest)" in refused.stderr, \
+            refused.stderr
+        assert not (rig_dir / "refused").exists()
+        env = emulator_env(rig_dir / "run-daq.yaml", {**DEV, "clock": "realtime"})
+        done = _lab(rig_dir, env, "run", "run-camera.yaml", "--out", "session", "--max-age-days", "1")
+    finally:
+        _, camera_err = stop(camera)
+    assert camera.returncode == 0, camera_err  # no fill-hook error in the emulated camera
+    preflight = _rows(done.stderr)
+    assert preflight["commissioning fits this rig"] == preflight["camera frame rate"] == "OK", done.stderr
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.strip().splitlines()[-1] == "session"
+    session = yaml.safe_load((rig_dir / "session" / "run.yaml").read_text())
+    assert session["devices"]["daq"]["serial_num"] == "0x00C0FFEE" and session["devices"]["camera"][
+        "serial_number"] == "RIGCAM01"
+    assert session["emulated_devices"] == ["camera", "daq"]  # never mistaken for a rig session
+    assert session["run"]["rig"]["name"] == "rig-test" and session["run"]["fluid"]["name"] == "water-glycerol"
+
+    bag = SessionReader(rig_dir / "session" / "bag")
+    states = [m.message for m in bag.decoded_messages({"/shaker/state"})]
     faults = {(s.fault, s.fault_reason) for s in states if s.fault}
     assert states and all(s.backend == "nidaqmx" for s in states) and faults <= {("abort", "node shutting down")}, \
         faults  # the only fault: the node's own taper to zero when the run stops it
-    holding = [s.gamma_meas_g for s in states if s.state == ShakerState.STATE_HOLDING]
-    assert len(holding) > 20 and np.mean(holding) == pytest.approx(0.8, rel=0.005)
-    assert done.returncode == 0, done.stderr
+    holding = np.array([s.gamma_meas_g for s in states if s.state == ShakerState.STATE_HOLDING])
+    hold_error = holding / DRIVE["gamma_g"] - 1.0
+    assert len(holding) > 200 and abs(np.mean(hold_error)) < 0.005 and np.max(np.abs(hold_error)) < 0.02
+
+    rendered = read_records(rig_dir / "frames.csv")
+    tracked = [m.message for m in bag.decoded_messages({"/spinners/state"})]
+    frames = np.array([m.frame_index for m in tracked])
+    assert len(tracked) >= 0.9 * 63.0 * CAMERA_FPS and frames[-1] > 65535  # ids wrapped (16 bits) and unwrapped
+    assert all(s.status == s.STATUS_OK for m in tracked for s in m.spinners)
+    resets = [i for i, m in enumerate(tracked) if any(s.unwrap_reset for s in m.spinners)]
+    assert resets[0] == 0 and resets[-1] <= 2, resets  # a new branch only while the speed is not yet known
+    truth = np.array([rendered[(m.frame_index - 1) % 65535 + 1][1] for m in tracked])
+    theta = np.array([[s.theta_rad for s in m.spinners] for m in tracked])
+    error_deg = np.degrees(theta - truth)
+    wrapped = (error_deg + 60.0) % 120.0 - 60.0  # the outline fixes the angle modulo its symmetry
+    rms = np.sqrt(np.mean(wrapped**2, axis=0))
+    print(f"hardware run: hold error mean {100 * np.mean(hold_error):+.3f} %, "
+          f"max {100 * np.max(np.abs(hold_error)):.3f} % ({len(holding)} states); tracker vs rendered RMS "
+          f"{rms.round(3).tolist()} deg, max {np.abs(wrapped).max():.3f} deg over {len(tracked)} frames, "
+          f"{int(np.sum(np.diff(frames) - 1))} dropped (load {os.getloadavg()[0]:.1f})")
+    assert np.abs(wrapped).max() < 0.5, wrapped
+    assert np.ptp(error_deg[resets[-1]:], axis=0).max() < 1.0  # one branch throughout: no slip
+
+    summary = yaml.safe_load((rig_dir / "session" / "analysis" / "summary.yaml").read_text())
+    t = np.array([rendered[(m.frame_index - 1) % 65535 + 1][0] for m in tracked])
+    speeds = np.gradient(truth, t, axis=0)
+    expected = classify(t, truth[:, 1] - truth[:, 0], speeds, revolution_speed_rad_s=0.6)  # the rendered truth's
+    assert summary["pairs"][0]["mode"] == expected.mode == "anti-phase", summary["pairs"]
+    assert "tracking_error" not in summary  # nothing on the rig knows the truth
 
 
 def test_spinner_lab_stop_zeroes_the_emulated_daq_output_within_0p2_s(tmp_path):

@@ -248,7 +248,10 @@ class EmulatedDevice:
         """Sample-clock time the plant has lived (s)."""
         return self.plant_samples / self._rate if self._rate else 0.0
 
-    def _ensure_plant(self, rate: float) -> None:
+    def prepare_plant(self, rate: float) -> None:
+        """Build the plant for sample rate ``rate`` (Hz) if it has none at that rate: when the AI clock is
+        configured, so that starting a task stays as quick as a driver's (the plant imports scipy.signal,
+        seconds on a loaded machine, which would eat the queued output's margin)."""
         if self.plant is not None and self.plant.sample_rate_hz == rate:
             return
         from shaker_bridge.backends.sim import SIM_HOOKS, SimBackend, SimPlant
@@ -302,7 +305,7 @@ class EmulatedDevice:
         if self._out is not None and self._out.task.clock_rate_hz != task.clock_rate_hz:
             raise _error(DaqError, "AO and AI rates differ on one sample clock.", DAQmxErrors.INVALID_ATTRIBUTE_VALUE,
                          task.name)
-        self._ensure_plant(task.clock_rate_hz)
+        self.prepare_plant(task.clock_rate_hz)
         self._ai_task = task
         self._rate = task.clock_rate_hz
         self._clocked = 0
@@ -449,7 +452,11 @@ class EmulatedDevice:
         deadline = time.monotonic() + (math.inf if timeout_s < 0 else timeout_s)
         while True:
             with self.lock:
-                self._advance_if_dry()
+                out = self._out
+                if out is not None and out.task is task and out.queued() + len(data) > task.output_buffer_size:
+                    self._advance_to_now()  # the device generates (frees room) while the writer waits
+                else:
+                    self._advance_if_dry()
                 self.check_present(task.name)
                 out = self._out
                 if out is None or out.task is not task:

@@ -190,6 +190,9 @@ class Timing:
         t.clock_rate_hz = float(rate)
         t._samps_per_chan = int(samps_per_chan)
         t.clock_source = source
+        if t._kind == "ai":
+            with dev.lock:
+                dev.prepare_plant(t.clock_rate_hz)
 
     @property
     def samp_clk_rate(self) -> float:

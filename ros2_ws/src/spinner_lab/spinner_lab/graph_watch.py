@@ -5,7 +5,8 @@ lists the nodes it finds, for :func:`spinner_lab.isolation.choose_graph`.
 
 :class:`RunMonitor` is the supervisor's node ``run_supervisor`` on the run's domain:
 
-- progress: the simulated time from ``/clock`` (the wall clock on hardware);
+- progress: the simulated time from ``/clock``; on hardware the wall clock from the shaker's first
+  ``shaker/state`` (its DAQ runs: the nodes' start-up does not eat the hold);
 - the shaker heartbeat: ``shaker/heartbeat`` (std_msgs/Empty) every
   :data:`HEARTBEAT_PERIOD_S` from a thread, for as long as the supervisor's main
   loop has run within :data:`LIVENESS_S` (or the run is stopping), so that a dead
@@ -37,6 +38,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from spinner_common.node_utils import DIAG_ERROR, DIAG_OK, diagnostic_status, ns_to_stamp
 from std_msgs.msg import Empty, Header
 
+from spinner_interfaces.msg import ShakerState
 from spinner_lab.isolation import ForeignPublisher, RunGraph, SeenNode, ros_environment
 
 PROBE_NODE = "spinner_lab_domain_probe"
@@ -130,6 +132,8 @@ class RunMonitor:
         self.run_nodes = {f"/{n}" for n in run_nodes} | {f"/{MONITOR_NODE}"}
         self._recorded = recorded
         self._t0 = time.monotonic()
+        self._shaker_t0: float | None = None
+        """Hardware: when the shaker first reported (monotonic s)."""
         self._first_ns: int | None = None
         self._last_ns: int | None = None
         self._suspects: set[tuple[str, str]] = set()
@@ -145,6 +149,8 @@ class RunMonitor:
         if sim:
             self.node.create_subscription(ClockMsg, "/clock", self._on_clock,  # depth 1: the latest, never a backlog
                                           QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        else:
+            self._state_sub = self.node.create_subscription(ShakerState, "shaker/state", self._on_shaker_state, 10)
         self._diag = self.node.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.node.create_timer(1.0, self._check_graph, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._stop = threading.Event()
@@ -155,6 +161,11 @@ class RunMonitor:
             self._beat.start()
 
     # --- progress ----------------------------------------------------------------------------
+    def _on_shaker_state(self, _msg: ShakerState) -> None:
+        if self._shaker_t0 is None:
+            self._shaker_t0 = time.monotonic()
+            self.node.destroy_subscription(self._state_sub)
+
     def _on_clock(self, msg: ClockMsg) -> None:
         ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
         if self._first_ns is None:
@@ -162,12 +173,13 @@ class RunMonitor:
         self._last_ns = ns
 
     def elapsed_s(self, timeout_s: float = 0.05) -> float | None:
-        """Spin once; run time elapsed, s (simulated: None until the clock has started)."""
+        """Spin once; run time elapsed, s (None until the simulated clock has started, or on hardware the shaker
+        reports)."""
         self._loop_s = time.monotonic()
         self._executor.spin_once(timeout_sec=timeout_s)
         self._loop_s = time.monotonic()
         if not self.sim:
-            return time.monotonic() - self._t0
+            return None if self._shaker_t0 is None else time.monotonic() - self._shaker_t0
         if self._first_ns is None:
             return None
         return (self._last_ns - self._first_ns) / 1e9

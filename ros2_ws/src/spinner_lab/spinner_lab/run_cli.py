@@ -165,7 +165,8 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
                     break
                 if elapsed is None:
                     if time.monotonic() - started > start_timeout_s:
-                        print(f"spinner-lab run: no simulated clock after {start_timeout_s:.0f} s; stopping.",
+                        print(f"spinner-lab run: no {'simulated clock' if cfg.mode == 'sim' else 'shaker state'} "
+                              f"after {start_timeout_s:.0f} s; stopping.",
                               file=sys.stderr)
                         status = EXIT_INCOMPLETE
                         break

@@ -1,7 +1,7 @@
 """The camera's preflight items against Aravis's fake GigE Vision camera (tests/emulated_camera.py).
 
 Calibrated on one camera, every item passes; the same calibration on another camera that
-is out of focus, looks at a shifted bath through another ROI and is checked later than the
+is out of focus and overexposed, looks at a shifted bath through another ROI and is checked later than the
 age limit fails exactly the items that say so.
 """
 
@@ -40,11 +40,12 @@ def test_the_camera_items_pass_on_the_calibrated_camera_and_fail_for_what_change
     moved = replace(CAMERA, centre_mm=(CAMERA.centre_mm[0] + 1.0, CAMERA.centre_mm[1]))
     later = read_calibration_file(calibration).created_utc + dt.timedelta(days=3)
     with FakeSpinnerCamera(Scene(moved, SceneStyle(seed=1, blur_px=4.0), SPINNERS), serial="CHK0002") as fake:
-        rows = camera_preflight(f"aravis:{fake.device}", {"roi_px": [0, 0, 560, 240]}, 5.0, 2, str(calibration),
-                                2.0, now=later)
+        rows = camera_preflight(f"aravis:{fake.device}", {"roi_px": [0, 0, 560, 240], "exposure_us": 11500.0}, 5.0,
+                                2, str(calibration), 2.0, now=later)
     failed = {r.item: r.why for r in rows if not r.ok}
     assert list(failed) == ["camera focus and exposure", "spinners at their anchors",
                             "camera calibration fits this camera", "camera calibration age"], failed
     assert "refocus" in failed["camera focus and exposure"]
+    assert "clipped: lower exposure or gain" in failed["camera focus and exposure"]  # 1.15 times the exposure
     assert "'CHK0001' there, 'CHK0002' here" in failed["camera calibration fits this camera"]
     assert "ROI [0, 0, 576, 240] there, [0, 0, 560, 240] here" in failed["camera calibration fits this camera"]

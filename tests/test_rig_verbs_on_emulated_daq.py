@@ -126,6 +126,10 @@ run's drive (1.6 g at 90 Hz; free speed 0.6 rad/s, so that 60 s hold about six r
 CAMERA_FPS = 5.0
 
 
+def _stamp_s(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
 def _camera_run(rig_dir, calibration: str) -> None:
     """run-camera.yaml: the commissioned rig, the Aravis camera, 60 s at the scene's drive."""
     run = {"name": "hw-camera", "mode": "hardware", "rig": "rig.yaml", "duration_s": 60.0, "settle_s": 3.0,
@@ -182,9 +186,15 @@ def test_a_hardware_run_on_the_emulated_daq_and_camera_preflights_holds_tracks_a
     faults = {(s.fault, s.fault_reason) for s in states if s.fault}
     assert states and all(s.backend == "nidaqmx" for s in states) and faults <= {("abort", "node shutting down")}, \
         faults  # the only fault: the node's own taper to zero when the run stops it
-    holding = np.array([s.gamma_meas_g for s in states if s.state == ShakerState.STATE_HOLDING])
-    hold_error = holding / DRIVE["gamma_g"] - 1.0
-    assert len(holding) > 200 and abs(np.mean(hold_error)) < 0.005 and np.max(np.abs(hold_error)) < 0.02
+    held = [s for s in states if s.state == ShakerState.STATE_HOLDING]
+    hold_error = np.array([s.gamma_meas_g for s in held]) / DRIVE["gamma_g"] - 1.0
+    t0_s = _stamp_s(states[0])
+    plant = _plant(5)  # the platform's true acceleration: the drive through the emulated plant's transfer function
+    true_error = np.array([s.drive_amplitude / plant.true_drive_per_g(90.0, _stamp_s(s) - t0_s, s.drive_amplitude)
+                           for s in held[::20]]) / DRIVE["gamma_g"] - 1.0
+    assert len(held) > 60 * 40 * 0.95  # 0.025 s blocks: the 60 s hold, all published
+    assert abs(np.mean(hold_error)) < 0.005  # the sim backend's node test: measured mean within 0.5 %
+    assert np.max(np.abs(true_error)) < 1e-3  # the sim backend's controller test: true within 0.1 %
 
     rendered = read_records(rig_dir / "frames.csv")
     tracked = [m.message for m in bag.decoded_messages({"/spinners/state"})]
@@ -198,8 +208,9 @@ def test_a_hardware_run_on_the_emulated_daq_and_camera_preflights_holds_tracks_a
     error_deg = np.degrees(theta - truth)
     wrapped = (error_deg + 60.0) % 120.0 - 60.0  # the outline fixes the angle modulo its symmetry
     rms = np.sqrt(np.mean(wrapped**2, axis=0))
-    print(f"hardware run: hold error mean {100 * np.mean(hold_error):+.3f} %, "
-          f"max {100 * np.max(np.abs(hold_error)):.3f} % ({len(holding)} states); tracker vs rendered RMS "
+    print(f"hardware run: hold error measured mean {100 * np.mean(hold_error):+.3f} %, max "
+          f"{100 * np.max(np.abs(hold_error)):.3f} %, true max {100 * np.max(np.abs(true_error)):.3f} % "
+          f"({len(held)} states); tracker vs rendered RMS "
           f"{rms.round(3).tolist()} deg, max {np.abs(wrapped).max():.3f} deg over {len(tracked)} frames, "
           f"{int(np.sum(np.diff(frames) - 1))} dropped (load {os.getloadavg()[0]:.1f})")
     assert np.abs(wrapped).max() < 0.5, wrapped

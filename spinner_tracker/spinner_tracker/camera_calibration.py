@@ -35,10 +35,10 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, field
-from typing import Any
 
 import cv2
 import numpy as np
+from spinner_common.checks import CheckResult
 
 from spinner_tracker.angle import RoiGeometry, observe
 from spinner_tracker.calibration import Calibration
@@ -224,18 +224,6 @@ class SpinnerResult:
     frames: int
 
 
-@dataclass(frozen=True)
-class CheckRow:
-    """One line of a verdict table (the calibration's, the camera's preflight)."""
-
-    item: str
-    value: str
-    ok: bool
-    why: str = ""
-    device: dict[str, Any] | None = None
-    """On the row that opened a device: what identifies it (``role``, ``simulated``, ...), for the session."""
-
-
 @dataclass
 class CalibrationResult:
     calibration: Calibration
@@ -244,7 +232,7 @@ class CalibrationResult:
     """Scale from the anchors' spacing against the rig's positions (a cross-check; None for one spinner)."""
     fit_residual_px: float
     """RMS distance of the anchors from the rig's positions mapped through the calibration."""
-    checks: list[CheckRow] = field(default_factory=list)
+    checks: list[CheckResult] = field(default_factory=list)
     image: np.ndarray | None = None
     """The frame the picture is drawn on."""
 
@@ -376,26 +364,26 @@ def _observed_chirality(image: np.ndarray, blob: Blob, spec: SpinnerSpec, scale:
     return check.chirality, check.theta_lab_rad
 
 
-def checks_of(result: CalibrationResult, limits: CalibrationLimits) -> list[CheckRow]:
+def checks_of(result: CalibrationResult, limits: CalibrationLimits) -> list[CheckResult]:
     """The verdict table: chirality, scale agreement, focus and exposure of every spinner."""
     rows = []
     scales = [s.px_per_mm for s in result.spinners]
     spread = (max(scales) - min(scales)) / float(np.mean(scales))
-    rows.append(CheckRow("scale", f"{result.calibration.px_per_mm:.4f} px/mm", True,
+    rows.append(CheckResult("scale", f"{result.calibration.px_per_mm:.4f} px/mm", True,
                          f"from the CAD outline area of {len(scales)} spinner(s)"))
-    rows.append(CheckRow("scale agreement", f"{100 * spread:.2f} %", spread <= limits.max_px_per_mm_spread,
+    rows.append(CheckResult("scale agreement", f"{100 * spread:.2f} %", spread <= limits.max_px_per_mm_spread,
                          "" if spread <= limits.max_px_per_mm_spread else
                          "the spinners disagree on px/mm: tilted camera, wrong designs in the rig description?"))
     for s in result.spinners:
         tag = f"spinner {s.id}"
         ok = s.chirality_observed == s.chirality_expected
-        rows.append(CheckRow(f"{tag} chirality", f"{s.chirality_observed:+d}", ok,
+        rows.append(CheckResult(f"{tag} chirality", f"{s.chirality_observed:+d}", ok,
                              "" if ok else f"the rig description says {s.chirality_expected:+d}: "
                              "a spinner placed upside down, or the wrong one?"))
         focus = focus_problem(s.edge_blur_px, limits)
-        rows.append(CheckRow(f"{tag} focus", f"edge blur {s.edge_blur_px:.2f} px", focus is None, focus or ""))
+        rows.append(CheckResult(f"{tag} focus", f"edge blur {s.edge_blur_px:.2f} px", focus is None, focus or ""))
         exposure = exposure_problems(s, limits)
-        rows.append(CheckRow(f"{tag} exposure", describe_exposure(s), not exposure, "; ".join(exposure)))
+        rows.append(CheckResult(f"{tag} exposure", describe_exposure(s), not exposure, "; ".join(exposure)))
     return rows
 
 

@@ -17,11 +17,11 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from spinner_common.checks import CheckOptions, CheckResult
 from spinner_common.params import ConfigError
 
 from spinner_tracker.camera_calibration import (
     CalibrationLimits,
-    CheckRow,
     SpinnerView,
     describe_exposure,
     exposure_problems,
@@ -95,10 +95,10 @@ def _mean_view(views: list[SpinnerView]) -> SpinnerView:
 def camera_preflight(source_spec: str, source_params: Mapping[str, Any], frame_rate_hz: float | None,
                      n_spinners: int, calibration_file: str | None, max_age_days: float | None,
                      sample_s: float = 2.0, limits: CalibrationLimits | None = None,
-                     now: dt.datetime | None = None) -> list[CheckRow]:
+                     now: dt.datetime | None = None) -> list[CheckResult]:
     """Every camera item (:data:`CAMERA_ITEMS`) as a row; an item that cannot be checked FAILs saying why."""
     limits = limits or CalibrationLimits()
-    rows: list[CheckRow] = []
+    rows: list[CheckResult] = []
     calibration, calibration_row = _calibration(calibration_file)
     try:
         source = open_source(source_spec, frame_rate_hz, **source_params)
@@ -108,25 +108,25 @@ def camera_preflight(source_spec: str, source_params: Mapping[str, Any], frame_r
             applied = getattr(source, "applied", None)
     except (ValueError, SourceUnavailable, OSError) as exc:
         why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        return [CheckRow(CAMERA_ITEMS[0], source_spec, False, why),
-                *[CheckRow(i, "-", False, "not checked: the camera did not open") for i in CAMERA_ITEMS[1:4]],
+        return [CheckResult(CAMERA_ITEMS[0], source_spec, False, why),
+                *[CheckResult(i, "-", False, "not checked: the camera did not open") for i in CAMERA_ITEMS[1:4]],
                 calibration_row, *_calibration_rows(calibration, None, None, max_age_days, now)]
     simulated = bool(info.get("simulated", not source.live))
     what = " ".join(str(info[k]) for k in ("vendor", "model") if info.get(k)) or source_spec
     serial = f" s/n {info['serial_number']}" if info.get("serial_number") else ""
     device = {"role": "camera", "source": source_spec, **info, "simulated": simulated}
-    rows.append(CheckRow(CAMERA_ITEMS[0], f"{what}{serial} ({'emulated' if simulated else 'hardware'})", True,
+    rows.append(CheckResult(CAMERA_ITEMS[0], f"{what}{serial} ({'emulated' if simulated else 'hardware'})", True,
                          device=device))
     if not frames:
         why = f"no frame arrived{': ' + source.error if getattr(source, 'error', None) else ''}"
-        rows += [CheckRow(i, "-", False, why) for i in CAMERA_ITEMS[1:4]]
+        rows += [CheckResult(i, "-", False, why) for i in CAMERA_ITEMS[1:4]]
         return [*rows, calibration_row, *_calibration_rows(calibration, info, applied, max_age_days, now)]
     rows.append(_rate_row(frames, frame_rate_hz, source))
     tracks = _views(frames, n_spinners)
     found = sum(bool(t) for t in tracks)
     if found < n_spinners:
         why = f"found {found} of the {n_spinners} spinner(s) of the run description"
-        rows += [CheckRow(CAMERA_ITEMS[2], "-", False, why), CheckRow(CAMERA_ITEMS[3], "-", False, why)]
+        rows += [CheckResult(CAMERA_ITEMS[2], "-", False, why), CheckResult(CAMERA_ITEMS[3], "-", False, why)]
     else:
         views = [_mean_view(t) for t in tracks]
         rows.append(_focus_exposure_row(views, limits))
@@ -134,63 +134,63 @@ def camera_preflight(source_spec: str, source_params: Mapping[str, Any], frame_r
     return [*rows, calibration_row, *_calibration_rows(calibration, info, applied, max_age_days, now)]
 
 
-def _rate_row(frames: list[Frame], frame_rate_hz: float | None, source: FrameSource) -> CheckRow:
+def _rate_row(frames: list[Frame], frame_rate_hz: float | None, source: FrameSource) -> CheckResult:
     rate = measured_frame_rate_hz(frames)
     lost = f", {source.stats.missing} missing" if source.stats.missing else ""
     if frame_rate_hz is None:
-        return CheckRow(CAMERA_ITEMS[1], f"{rate:.3f} Hz{lost}", math.isfinite(rate), "no frame rate set")
+        return CheckResult(CAMERA_ITEMS[1], f"{rate:.3f} Hz{lost}", math.isfinite(rate), "no frame rate set")
     ok = math.isfinite(rate) and abs(rate / frame_rate_hz - 1.0) <= FRAME_RATE_TOLERANCE
-    return CheckRow(CAMERA_ITEMS[1], f"{rate:.3f} Hz (set {frame_rate_hz:g} Hz){lost}", ok,
+    return CheckResult(CAMERA_ITEMS[1], f"{rate:.3f} Hz (set {frame_rate_hz:g} Hz){lost}", ok,
                     "" if ok else f"more than {100 * FRAME_RATE_TOLERANCE:g} % off: exposure longer than the frame "
                     "period, bandwidth, or a trigger setting?")
 
 
-def _focus_exposure_row(views: list[SpinnerView], limits: CalibrationLimits) -> CheckRow:
+def _focus_exposure_row(views: list[SpinnerView], limits: CalibrationLimits) -> CheckResult:
     why = []
     for i, view in enumerate(views, start=1):
         problem = focus_problem(view.edge_blur_px, limits)
         why += [f"spinner {i}: {p}" for p in ([problem] if problem else []) + exposure_problems(view, limits)]
     value = "; ".join(f"{i}: blur {v.edge_blur_px:.2f} px, {describe_exposure(v)}" for i, v in enumerate(views, 1))
-    return CheckRow(CAMERA_ITEMS[2], value, not why, "; ".join(why))
+    return CheckResult(CAMERA_ITEMS[2], value, not why, "; ".join(why))
 
 
-def _anchor_row(views: list[SpinnerView], calibration: CameraCalibrationFile | None) -> CheckRow:
+def _anchor_row(views: list[SpinnerView], calibration: CameraCalibrationFile | None) -> CheckResult:
     if calibration is None:
-        return CheckRow(CAMERA_ITEMS[3], "-", False, "not checked: no usable camera calibration file")
+        return CheckResult(CAMERA_ITEMS[3], "-", False, "not checked: no usable camera calibration file")
     if len(calibration.anchors_px) != len(views):
-        return CheckRow(CAMERA_ITEMS[3], "-", False, f"the calibration holds {len(calibration.anchors_px)} "
+        return CheckResult(CAMERA_ITEMS[3], "-", False, f"the calibration holds {len(calibration.anchors_px)} "
                         f"spinner(s), the run {len(views)}")
     scale = calibration.calibration.px_per_mm
     shifts = [min(math.dist((v.u_px, v.v_px), a) for v in views) / scale for a in calibration.anchors_px]
     ok = max(shifts) <= MAX_ANCHOR_SHIFT_MM
-    return CheckRow(CAMERA_ITEMS[3], "largest shift " + f"{max(shifts):.2f} mm", ok,
+    return CheckResult(CAMERA_ITEMS[3], "largest shift " + f"{max(shifts):.2f} mm", ok,
                     "" if ok else f"above {MAX_ANCHOR_SHIFT_MM} mm: the camera or the spinners moved since the "
                     "calibration: recalibrate (spinner-lab calibrate-camera)")
 
 
-def _calibration(path: str | None) -> tuple[CameraCalibrationFile | None, CheckRow]:
+def _calibration(path: str | None) -> tuple[CameraCalibrationFile | None, CheckResult]:
     if not path:
-        return None, CheckRow(CAMERA_ITEMS[4], "-", False, "none given (tracker.calibration_file): run "
+        return None, CheckResult(CAMERA_ITEMS[4], "-", False, "none given (tracker.calibration_file): run "
                               "spinner-lab calibrate-camera")
     try:
         calibration = read_calibration_file(path)
     except ValueError as exc:
-        return None, CheckRow(CAMERA_ITEMS[4], str(path), False, str(exc))
+        return None, CheckResult(CAMERA_ITEMS[4], str(path), False, str(exc))
     if not calibration.ok:
-        return None, CheckRow(CAMERA_ITEMS[4], str(path), False,
+        return None, CheckResult(CAMERA_ITEMS[4], str(path), False,
                               f"made with failed checks ({', '.join(calibration.failed)}): recalibrate")
-    return calibration, CheckRow(CAMERA_ITEMS[4], str(path), True)
+    return calibration, CheckResult(CAMERA_ITEMS[4], str(path), True)
 
 
 def _calibration_rows(calibration: CameraCalibrationFile | None, info: Mapping[str, Any] | None, applied: Any,
-                      max_age_days: float | None, now: dt.datetime | None) -> list[CheckRow]:
+                      max_age_days: float | None, now: dt.datetime | None) -> list[CheckResult]:
     items = CAMERA_ITEMS[5:]
     if calibration is None:
-        return [CheckRow(i, "-", False, "not checked: no usable camera calibration file") for i in items]
+        return [CheckResult(i, "-", False, "not checked: no usable camera calibration file") for i in items]
     made_on = calibration.camera
     label = " ".join(str(made_on.get(k, "")) for k in ("vendor", "model", "serial_number") if made_on.get(k))
     if info is None:
-        fits = CheckRow(items[0], label or "-", False, "not checked: the camera did not open")
+        fits = CheckResult(items[0], label or "-", False, "not checked: the camera did not open")
     else:
         why = [f"{key} {made_on.get(key)!r} there, {info.get(key)!r} here" for key in ("serial_number", "id")
                if key in info and str(made_on.get(key)) != str(info[key])]
@@ -198,27 +198,22 @@ def _calibration_rows(calibration: CameraCalibrationFile | None, info: Mapping[s
         roi_now = getattr(applied, "roi_px", None)
         if roi_then is not None and roi_now is not None and tuple(roi_then) != tuple(roi_now):
             why.append(f"ROI {list(roi_then)} there, {list(roi_now)} here (the image geometry changed)")
-        fits = CheckRow(items[0], label or "-", not why, "; ".join(why) + ("; recalibrate" if why else ""))
+        fits = CheckResult(items[0], label or "-", not why, "; ".join(why) + ("; recalibrate" if why else ""))
     age_days = calibration.age_s(now) / 86400.0
     limit = f" (limit {max_age_days:g})" if max_age_days is not None else ""
     young = max_age_days is None or age_days <= max_age_days
-    age = CheckRow(items[1], f"{age_days:.1f} days{limit}", young, "" if young else "too old: recalibrate")
+    age = CheckResult(items[1], f"{age_days:.1f} days{limit}", young, "" if young else "too old: recalibrate")
     return [fits, age]
 
 
-def checks(run: Mapping[str, Any], options: Any) -> list[Any]:
+def checks(run: Mapping[str, Any], options: CheckOptions) -> list[CheckResult]:
     """The camera's items for run description ``run`` (entry point of ``spinner_lab.checks``).
 
     ``options``: spinner_common.checks.CheckOptions (``max_age_days``). In simulation the
     renderer is the camera (one row); a hardware run's tracker section names the camera
     (``source`` and its own parameters) and the calibration file.
     """
-    from spinner_common.checks import CheckResult
-
     from spinner_tracker.run_section import tracker_parameters
-
-    def result(row: CheckRow) -> Any:
-        return CheckResult(row.item, row.value, row.ok, row.why, device=row.device)
 
     if run.get("mode", "sim") == "sim":
         return [CheckResult("camera", "spinner_sim renders the frames (simulation)", True)]
@@ -232,6 +227,5 @@ def checks(run: Mapping[str, Any], options: Any) -> list[Any]:
                             "not checked here: an external ROS camera driver publishes the frames")]
     own = {p.name: params[p.name] for p in source_class(spec)[0].PARAMS if p.name in params}
     frame_rate_hz = params.get("frame_rate_hz", next(p.default for p in PARAMS if p.name == "frame_rate_hz"))
-    rows = camera_preflight(spec, own, frame_rate_hz, len(run.get("spinners") or []),
+    return camera_preflight(spec, own, frame_rate_hz, len(run.get("spinners") or []),
                             params.get("calibration_file") or None, options.max_age_days)
-    return [result(r) for r in rows]

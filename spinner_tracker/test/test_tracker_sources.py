@@ -99,8 +99,9 @@ def test_a_camera_that_stops_delivering_times_out_and_gaps_are_counted():
     assert camera.stats.delivered + camera.stats.dropped == 5
 
 
-@pytest.mark.skipif(find_simulated_producer() is None, reason="genicam's simulated GenTL producer not installed")
 def test_genicam_simulated_producer_streams_with_ids_and_a_drop_counter():
+    assert find_simulated_producer() is not None, ("genicam's simulated GenTL producer is missing: the genicam and "
+                                                   "harvesters packages come with make setup (requirements.txt)")
     with open_source("genicam:sim") as camera:
         first = camera.read(5.0)
         time.sleep(0.3)  # the producer runs at 20 fps: some frames are overwritten meanwhile

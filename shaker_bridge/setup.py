@@ -34,6 +34,7 @@ setup(
         "spinner_lab.shaker_backends": [
             "sim = shaker_bridge.backends.sim:SimBackend",
             "nidaqmx = shaker_bridge.backends.nidaqmx_backend:NidaqmxBackend",
+            "sounddevice = shaker_bridge.backends.sounddevice_backend:SounddeviceBackend",
         ],
     },
 )

@@ -112,6 +112,23 @@ if [ ! -f "$WS/install/.bootstrap_stamp" ] || [ "$(cat "$WS/install/.bootstrap_s
   ) || fail "colcon build failed (full log: ros2_ws/log/bootstrap_colcon.log)"
   echo "$ws_hash" > "$WS/install/.bootstrap_stamp"
 fi
+step="sound-card test packages (optional)"
+# JACK (dummy driver) and PortAudio: the sound-card DAQ backend's test (tests/test_hardware_sound_card.py).
+sound_missing=()
+for pkg in jackd2 libportaudio2; do
+  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || sound_missing+=("$pkg")
+done
+if [ ${#sound_missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "bootstrap: installing ${sound_missing[*]} (the sound-card backend's test)"
+    { DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${sound_missing[@]}" >/dev/null 2>&1 \
+        || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${sound_missing[@]}" >/dev/null; }; } \
+      || echo "bootstrap: apt-get could not install ${sound_missing[*]} (the sound-card test fails without them)" >&2
+  else
+    echo "bootstrap: ${sound_missing[*]} missing and this is not root: skipped; run" \
+         "'sudo apt-get install jackd2 libportaudio2' (the sound-card test fails without them)"
+  fi
+fi
 step="camera packages (optional)"
 "$ROOT/tools/setup_camera.sh"   # warns and goes on when it cannot install (make camera-setup is the strict form)
 step=""

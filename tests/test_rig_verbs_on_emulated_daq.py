@@ -134,8 +134,8 @@ def _camera_run(rig_dir, calibration: str) -> None:
     """run-camera.yaml: the commissioned rig, the Aravis camera, 60 s at the scene's drive."""
     run = {"name": "hw-camera", "mode": "hardware", "rig": "rig.yaml", "duration_s": 60.0, "settle_s": 3.0,
            "drive": {**DRIVE, "ramp_g_s": 1.0}, "camera": {"frame_rate_hz": CAMERA_FPS},
-           "shaker": {"latency_blocks": 8, "buffer_blocks": 16},  # 0.2 s queued: with the camera and the tracker
-           # on this shared 2-core machine (load 13-19) 0.1 s underflowed once in 60 s
+           "shaker": {"block_s": 0.05, "latency_blocks": 8, "buffer_blocks": 16},  # 0.4 s queued: with the camera
+           # and the tracker on this shared 2-core machine (load 11-19) 0.1 s and 0.2 s underflowed in some 60 s runs
            "tracker": {"source": "aravis:127.0.0.1", "calibration_file": calibration},
            "spinners": [{"design": "main", "chirality": 1, "position_mm": s["position_mm"],
                          "free_speed_rad_s": s["omega_rad_s"]} for s in SCENE_SPINNERS]}
@@ -194,7 +194,7 @@ def test_a_hardware_run_on_the_emulated_daq_and_camera_preflights_holds_tracks_a
     plant = _plant(5)  # the platform's true acceleration: the drive through the emulated plant's transfer function
     true_error = np.array([s.drive_amplitude / plant.true_drive_per_g(90.0, _stamp_s(s) - t0_s, s.drive_amplitude)
                            for s in held[::20]]) / DRIVE["gamma_g"] - 1.0
-    assert len(held) > 60 * 40 * 0.95  # 0.025 s blocks: the 60 s hold, all published
+    assert len(held) > 60 / 0.05 * 0.95  # 0.05 s blocks: the 60 s hold, all published
     assert abs(np.mean(hold_error)) < 0.005  # the sim backend's node test: measured mean within 0.5 %
     assert np.max(np.abs(true_error)) < 1e-3  # the sim backend's controller test: true within 0.1 %
 

@@ -168,12 +168,15 @@ class ShakerNode(Node):
         return str(c.drive_map_path)
 
     def _raise_priority(self, nice: int, realtime_priority: int) -> None:
-        """Scheduling of this thread and the threads it starts (the DAQ loop, the publisher): the nice value, also
-        of the Linux scheduling autogroup when the node leads its own session (as a run starts it: nice does
-        not count across sessions otherwise), and optionally SCHED_RR. A refusal is logged, not fatal."""
+        """Scheduling: the nice value of every thread of the node (the DDS threads too: a starved DDS thread can
+        block a reliable publish, whose thread may hold the GIL the DAQ loop needs) and of the Linux scheduling
+        autogroup when the node leads its own session (as a run starts it: nice does not count across sessions
+        otherwise), and optionally SCHED_RR for this thread and the threads it starts (the DAQ loop, the
+        publisher). A refusal is logged, not fatal."""
         try:
-            if nice:
-                os.setpriority(os.PRIO_PROCESS, 0, nice)
+            if nice:  # on Linux a nice value is per thread: also the DDS threads started before this one
+                for tid in os.listdir("/proc/self/task") if Path("/proc/self/task").is_dir() else ["0"]:
+                    os.setpriority(os.PRIO_PROCESS, int(tid), nice)
                 autogroup = Path("/proc/self/autogroup")
                 if os.getsid(0) == os.getpid() and autogroup.exists():
                     autogroup.write_text(str(nice))

@@ -31,12 +31,15 @@ from spinner_tracker.angle import (
 )
 from spinner_tracker.config import TrackerConfig
 from spinner_tracker.detection import AnchorSet, Blob, FrameCheck, find_blobs
+from spinner_tracker.glints import LampDirection
 from spinner_tracker.outline import OutlineCheck, check_against_outline, load_outline_csv
 from spinner_tracker.quality import TRUSTED, Status, assess
 from spinner_tracker.speed import SpeedEstimator
 from spinner_tracker.unwrap import AngleFollower, BranchUnwrapper
 
 NAN = float("nan")
+INIT_PATIENCE_FRAMES = 6
+"""First views refused for symmetry before a merely fair one (symmetry_zero) makes the template."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +90,7 @@ class _Spinner:
         self.last_trusted_t_s: float | None = None
         self.chirality_observed: int | None = None
         self.outline_check: OutlineCheck | None = None
+        self.views_refused = 0
         initial = config.initial_theta_rad
         self.theta0_rad = float(initial[spinner_id - 1]) if initial and spinner_id <= len(initial) else 0.0
 
@@ -109,6 +113,7 @@ class Tracker:
         self.last_check: FrameCheck | None = None
         self.last_t_s: float | None = None
         self.warnings: list[str] = []
+        self.lamp = LampDirection()
 
     def _create_spinners(self) -> None:
         assert self.anchors.anchors_px is not None
@@ -152,15 +157,22 @@ class Tracker:
                 return self._coast(spinner, t_s, ("no_template",))
         template = spinner.template
         assert template is not None
-        obs = observe(image, template.geometry, blob.u_px, blob.v_px, template.contrast_dn)
+        votes = self.lamp.wants_votes
+        obs = observe(image, template.geometry, blob.u_px, blob.v_px, template.contrast_dn, votes)
         if obs is not None and math.hypot(obs.u_px - blob.u_px, obs.v_px - blob.v_px) > 2.0:
-            obs = observe(image, template.geometry, obs.u_px, obs.v_px, template.contrast_dn)
+            obs = observe(image, template.geometry, obs.u_px, obs.v_px, template.contrast_dn, votes)
         if obs is None:
             return self._coast(spinner, t_s, ("edge",))
-        result = template.measure(obs, self.config.method)
+        self.lamp.update(*obs.glints)
+        result = template.measure(obs, self.config.method, self.lamp.azimuth_rad)
+        fit = result.registration
+        # the fit's residual against what the sensor's noise alone would leave (the soft foreground
+        # ramps over 40 % of the contrast)
+        expected = max(obs.noise_dn / (0.4 * template.contrast_dn), 0.01)
         verdict = assess(result.match, obs.symmetry, obs.area_px / template.area_px,
                          obs.saturated_fraction - template.saturated_fraction, result.converged,
-                         self.config.quality)
+                         self.config.quality, fit.inlier_share if fit else 1.0,
+                         fit.residual_sigma / expected if fit else 1.0)
         limits = self.config.quality
         if verdict.quality < limits.quality_min:
             return self._coast(spinner, t_s, verdict.flags, obs)
@@ -169,7 +181,7 @@ class Tracker:
         trusted = verdict.quality >= limits.quality_ok and not verdict.flags
         if trusted:
             spinner.angle.accept(unwrapped, t_s)
-            template.accumulate(obs, result.delta_rad)
+            template.accumulate(obs, result)
             if spinner.status in (Status.COASTING, Status.LOST) and not first:
                 spinner.status = Status.REACQUIRED
             else:
@@ -209,8 +221,15 @@ class Tracker:
         outer = float(np.hypot(u - cu, v - cv).max()) + 4.0
         geometry = RoiGeometry(outer)
         obs = observe(image, geometry, cropped[1] + cu, cropped[2] + cv, contrast)
-        if obs is None or obs.symmetry < self.config.quality.symmetry_one:
-            return False  # off-image, or not a clean three-fold view (glare, occlusion): wait for a better one
+        if obs is None:
+            return False
+        spinner.views_refused += 1
+        # not a clean three-fold view (glare, occlusion): wait for a better one, but not for ever (a shadow
+        # or a highlight fixed in the lab stays; the robust registration and the median template cope)
+        limits = self.config.quality
+        needed = limits.symmetry_one if spinner.views_refused <= INIT_PATIENCE_FRAMES else limits.symmetry_zero
+        if obs.symmetry < needed:
+            return False
         spinner.template = SpinnerTemplate(obs, geometry, contrast, self.config.template_frames)
         outline = self.outlines_mm[spinner.id - 1] if spinner.id <= len(self.outlines_mm) else self.outline_mm
         if outline is not None:

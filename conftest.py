@@ -3,7 +3,8 @@
 Every pytest session gets its own ROS_DOMAIN_ID (unless the caller fixed one) and
 DDS discovery stays on this machine, so that two test runs on one host, or a test
 run beside a live rig, never see each other's topics. Set before any test module
-imports rclpy; child processes inherit it.
+imports rclpy; child processes inherit it. Under pytest-xdist (tools/run_tests.sh runs the
+unit tests on every core) each worker takes a domain of its own, next to the session's.
 """
 
 import os
@@ -11,3 +12,7 @@ import os
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ.setdefault("SPINNER_LAB_DOMAINS", "80-100")  # where the runs that tests start take their own domain
+
+_worker = os.environ.get("PYTEST_XDIST_WORKER", "")  # gw0, gw1, ...
+if _worker.startswith("gw"):
+    os.environ["ROS_DOMAIN_ID"] = str(1 + (int(os.environ["ROS_DOMAIN_ID"]) + 7 * (int(_worker[2:]) + 1)) % 100)

@@ -15,5 +15,12 @@ echo "run_tests: ruff check"
 ruff check .
 echo "run_tests: lint-imports (the floors of docs/ARCHITECTURE.md)"
 lint-imports --no-cache
-echo "run_tests: pytest (ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
-python -m pytest "$@"
+# The unit tests (CPU-bound, one process each) run on every core; the integration tests (each a
+# graph of several node processes over DDS, some timing-sensitive) run one at a time.
+echo "run_tests: pytest, unit tests on 2 workers (ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
+status=0
+python -m pytest -m "not integration" -n 2 "$@" || status=$?
+echo "run_tests: pytest, integration tests one at a time"
+python -m pytest -m integration -p no:xdist "$@" || { s=$?; [ "$s" -eq 5 ] || status=$s; }
+[ "$status" -eq 5 ] && status=0  # 5: this selection collected no test (e.g. one integration file named)
+exit "$status"

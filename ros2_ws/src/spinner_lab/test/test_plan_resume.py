@@ -6,10 +6,13 @@ import signal
 import subprocess
 import time
 
+import pytest
 import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from spinner_lab.plans import plan_file
+
+pytestmark = pytest.mark.integration  # a plan's whole graph: node processes over DDS
 
 
 def _rows(path):

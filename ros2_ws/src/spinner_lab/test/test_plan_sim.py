@@ -10,11 +10,14 @@ import json
 import math
 import subprocess
 
+import pytest
 import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from spinner_lab.plans import plan_file
 from spinner_lab.plans.model_reference import sweep_mean_phase
+
+pytestmark = pytest.mark.integration  # a plan's whole graph: node processes over DDS
 
 TOLERANCE_RAD = 0.01
 

@@ -8,6 +8,7 @@ import subprocess
 import threading
 import time
 
+import pytest
 import rclpy
 import yaml
 from mcap.reader import make_reader
@@ -16,6 +17,8 @@ from spinner_lab.plans import plan_file
 from std_srvs.srv import Trigger
 
 from spinner_interfaces.msg import ShakerState
+
+pytestmark = pytest.mark.integration  # a plan's whole graph: node processes over DDS
 
 
 def _plan(tmp_path, steps, inject, abort_after_s):

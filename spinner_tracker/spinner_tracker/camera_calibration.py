@@ -381,7 +381,7 @@ def _observed_chirality(image: np.ndarray, blob: Blob, spec: SpinnerSpec, scale:
 
 
 def checks_of(result: CalibrationResult, limits: CalibrationLimits) -> list[CheckResult]:
-    """The verdict table: chirality, scale agreement, focus and exposure of every spinner."""
+    """The verdict table: scale, its agreement, the lamp, and chirality, focus and exposure of every spinner."""
     rows = []
     scales = [s.px_per_mm for s in result.spinners]
     spread = (max(scales) - min(scales)) / float(np.mean(scales))
@@ -390,6 +390,10 @@ def checks_of(result: CalibrationResult, limits: CalibrationLimits) -> list[Chec
     rows.append(CheckResult("scale agreement", f"{100 * spread:.2f} %", spread <= limits.max_px_per_mm_spread,
                          "" if spread <= limits.max_px_per_mm_spread else
                          "the spinners disagree on px/mm: tilted camera, wrong designs in the rig description?"))
+    lamp = result.calibration.lamp_azimuth_rad
+    rows.append(CheckResult("lamp", "not seen" if lamp is None else f"{math.degrees(lamp):.1f} deg from lab x", True,
+                            "no single lamp in the glints (a ring light?): the tracker learns it as it goes"
+                            if lamp is None else "from the rim glints: the tracker leaves the lit flanks out"))
     for s in result.spinners:
         tag = f"spinner {s.id}"
         ok = s.chirality_observed == s.chirality_expected

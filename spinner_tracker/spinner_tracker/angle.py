@@ -92,7 +92,8 @@ class RoiObservation:
     noise_dn: float = 0.0
     """The sensor's noise in the ROI's border, DN (``border_noise_dn``)."""
     body_level_dn: float = 0.0
-    """Median of the pixels above half the given contrast, over the background, DN: the body's brightness."""
+    """Median of the body's interior (pixels above half the given contrast, eroded by 4 px) over the background,
+    DN: the body's brightness."""
 
 
 @dataclass(frozen=True)
@@ -166,6 +167,7 @@ def body_only(w: np.ndarray) -> np.ndarray:
     return w * keep
 
 
+_INTERIOR = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
 _BODY_KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * BODY_MARGIN_PX + 1, 2 * BODY_MARGIN_PX + 1))
 
 
@@ -201,8 +203,9 @@ def observe(
         return None
     crop, u0, v0 = cropped
     background = border_median(crop)
-    lit = crop[crop > background + 0.5 * contrast_dn]
-    level = float(np.median(lit)) - background if lit.size else 0.0
+    # the body's interior: rim glints, a meniscus highlight and the blurred edge are eroded away
+    inside = cv2.erode((crop > background + 0.5 * contrast_dn).astype(np.uint8), _INTERIOR) > 0
+    level = float(np.median(crop[inside])) - background if inside.any() else 0.0
     if body_ref_dn is not None and level > 0.0:
         contrast_dn *= level / body_ref_dn
     w = body_only(soft_foreground(crop, background, contrast_dn))

@@ -9,7 +9,7 @@ from spinner_common.params import ParamSpec
 from spinner_common.shared_params import FREQUENCY_HZ, GAMMA_G, PX_PER_MM
 
 from .outlines import DESIGNS
-from .params import TORQUE_METHODS, Drive, SimParams, Spinner
+from .params import REF_TAU_NU_S, TORQUE_METHODS, Drive, SimParams, Spinner
 
 PARAMS = [
     ParamSpec("output_mode", "camera", "camera: render frames for the tracker; model: publish spinners/state",
@@ -25,7 +25,10 @@ PARAMS = [
     dataclasses.replace(GAMMA_G, description="own drive peak acceleration (until a shaker/state arrives), g"),
     ParamSpec("follow_shaker", True, "take frequency and acceleration from shaker/state"),
     ParamSpec("gamma_ref_g", 1.6, "acceleration at which free_speeds_rad_s hold, g", 0.01, 10.0),
-    ParamSpec("free_speed_exponent", 2.0, "free speed ~ (gamma/gamma_ref)^exponent (assumption)", 0.0, 6.0),
+    ParamSpec("free_speed_exponent", 2.0, "free speed ~ (gamma/gamma_ref)^exponent (assumption; a rig's measured "
+              "law: spinner-lab plan free_speed.yaml)", 0.0, 6.0),
+    ParamSpec("tau_nu_s", REF_TAU_NU_S, "viscous time scale, s (Appendix B; a rig's measured one: spinner-lab plan "
+              "spin_down.yaml)", 0.01, 100.0),
     ParamSpec("real_time_factor", 1.0, "simulated seconds per wall second", 0.01, 1000.0),
     ParamSpec("publish_clock", False, "publish the simulated time on /clock (for use_sim_time graphs)"),
     ParamSpec("start_delay_s", 0.0, "wall seconds to wait before the simulated clock starts", 0.0, 600.0),
@@ -69,4 +72,5 @@ def rig_params(v: dict[str, Any]) -> SimParams:
                 theta0_rad=v["theta0_rad"][i])
         for i in range(n)
     )
-    return SimParams(spinners=spinners, drive=Drive(frequency_hz=v["frequency_hz"], gamma_g=v["gamma_g"]))
+    return SimParams(spinners=spinners, drive=Drive(frequency_hz=v["frequency_hz"], gamma_g=v["gamma_g"]),
+                     tau_nu_s=v["tau_nu_s"])

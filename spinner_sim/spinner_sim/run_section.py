@@ -2,7 +2,7 @@
 
 Sections owned here: ``spinners`` (a list; each ``design``, ``chirality``, ``position_mm``,
 ``free_speed_rad_s``, ``theta0_rad``), ``sim`` (``output``, ``follow_shaker``, ``seed`` and
-the model and rendering assumptions ``gamma_ref_g``, ``free_speed_exponent``,
+the model and rendering assumptions ``gamma_ref_g``, ``free_speed_exponent``, ``tau_nu_s``,
 ``illumination_gradient``, ``jitter_mm``), ``camera`` (the rendered camera: ``width_px``,
 ``height_px``, ``px_per_mm``, ``frame_rate_hz``, ``noise_dn``, ``blur_px``, ``compressed``)
 and the top-level ``real_time_factor``. Read from the shaker's section: ``drive.frequency_hz``
@@ -30,8 +30,8 @@ SPINNER_KEYS = {"design": "designs", "chirality": "chiralities", "free_speed_rad
 """Keys of one spinner (besides ``position_mm``) -> the node's per-spinner list parameter."""
 
 SIM_KEYS = {"output": "output_mode", "follow_shaker": "follow_shaker", "seed": "seed", "gamma_ref_g": "gamma_ref_g",
-            "free_speed_exponent": "free_speed_exponent", "illumination_gradient": "illumination_gradient",
-            "jitter_mm": "jitter_mm"}
+            "free_speed_exponent": "free_speed_exponent", "tau_nu_s": "tau_nu_s",
+            "illumination_gradient": "illumination_gradient", "jitter_mm": "jitter_mm"}
 CAMERA_KEYS = {k: k for k in ("width_px", "height_px", "px_per_mm", "frame_rate_hz", "noise_dn", "blur_px")}
 COMPRESSED = ("png", "")
 """``camera.compressed``: also publish a lossless PNG copy of each frame, or not."""
@@ -146,7 +146,7 @@ def is_run_description(data: Mapping[str, Any]) -> bool:
 
 def model_config(run: Mapping[str, Any]) -> dict[str, Any]:
     """The model's configuration (the :func:`spinner_sim.params.from_dict` layout) of a run description:
-    its spinners, its drive (``frequency_hz``, ``gamma_g``) and ``duration_s`` as the simulated span.
+    its spinners, its drive (``frequency_hz``, ``gamma_g``), ``sim.tau_nu_s`` and ``duration_s`` as the simulated span.
 
     Raises ConfigError with every problem of the spinners and the drive.
     """
@@ -159,9 +159,12 @@ def model_config(run: Mapping[str, Any]) -> dict[str, Any]:
     drive = run.get("drive") if isinstance(run.get("drive"), Mapping) else {}
     values, found = section_values("drive", {k: drive[k] for k in ("frequency_hz", "gamma_g") if k in drive}, PARAMS)
     problems += found
+    sim = run.get("sim") if isinstance(run.get("sim"), Mapping) else {}
+    tau, found = section_values("sim", {k: sim[k] for k in ("tau_nu_s",) if k in sim}, PARAMS)
+    problems += found
     if problems:
         raise ConfigError(problems)
-    out: dict[str, Any] = {"spinners": spinners, "drive": values}
+    out: dict[str, Any] = {"spinners": spinners, "drive": values, **tau}
     if "duration_s" in run:
         out["integrator"] = {"t_end_s": run["duration_s"]}
     return out

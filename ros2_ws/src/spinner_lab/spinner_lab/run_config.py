@@ -13,8 +13,9 @@ node declares (``<package>.run_section``):
 - ``tracker``: :func:`spinner_tracker.run_section.tracker_parameters`
 
 The run also owns ``rig`` (the path of a rig description, :mod:`spinner_common.rig`,
-relative to the run description: its ``shaker``, ``camera`` and ``tracker`` sections are
-the base of the run's, and its ``name`` and ``fluid`` are recorded), ``fluid`` and
+relative to the run description: its ``shaker``, ``camera``, ``tracker`` and ``sim`` sections
+are the base of the run's, the ``sim`` one holding what the calibration plans measured, e.g.
+``tau_nu_s``; its ``name`` and ``fluid`` are recorded), ``fluid`` and
 ``interlocks`` (:mod:`spinner_lab.interlocks`).
 
 An invalid description raises :class:`~spinner_common.params.ConfigError` holding every
@@ -54,7 +55,7 @@ RUN_PARAMS = (
 """The run's own top-level keys (besides ``record``)."""
 
 NODE_SECTIONS = (*shaker_section.SECTIONS, *sim_section.SECTIONS, *tracker_section.SECTIONS)
-RIG_SECTIONS = ("shaker", "camera", "tracker")
+RIG_SECTIONS = ("shaker", "camera", "tracker", "sim")
 """The sections a rig description may hold (besides its name and fluid)."""
 RUN_OWNED = ("rig", "fluid", "interlocks")
 TOP_LEVEL_KEYS = (*(p.name for p in RUN_PARAMS), "record", "ros", "view", *RUN_OWNED, *NODE_SECTIONS)

@@ -159,6 +159,12 @@ class OperatorPrompt(StandardReadable):
 
 RESULT_FIELDS = tuple(StepResult.__dataclass_fields__)
 
+CALIBRATION_FIELDS = {**{f"{name}_{k}{unit}": (float, math.nan) for name, unit in (
+    ("tau_nu", "_s"), ("tau_nu", "_err_s"), ("omega0", "_rad_s")) for k in (1, 2)},
+    "decay_samples_1": (int, 0), "decay_samples_2": (int, 0)}
+"""A spin_down step's fit per spinner (tau_nu, its standard error, the speed before the cut, samples fitted);
+NaN / 0 for the other steps."""
+
 
 class StepResultReadout(StandardReadable):
     """The last step's result and settings, read once per step into the plan's primary stream."""
@@ -166,7 +172,8 @@ class StepResultReadout(StandardReadable):
     def __init__(self, name: str = "step") -> None:
         self._setters = {}
         with self.add_children_as_readables():
-            for field, kind in (("index", int), ("label", str), ("frequency_hz", float), ("gamma_g", float),
+            for field, kind in (("index", int), ("label", str), ("measure", str), ("frequency_hz", float),
+                                ("gamma_g", float),
                                 ("displacement_mm", float), ("initial_phase_rad", float), ("settled", bool),
                                 ("settle_s", float)):
                 sig, setter = soft_signal_r_and_setter(kind, kind())
@@ -177,10 +184,17 @@ class StepResultReadout(StandardReadable):
                 sig, setter = soft_signal_r_and_setter(kind, kind())
                 setattr(self, field, sig)
                 self._setters[field] = setter
+            for field, (kind, default) in CALIBRATION_FIELDS.items():
+                sig, setter = soft_signal_r_and_setter(kind, default)
+                setattr(self, field, sig)
+                self._setters[field] = setter
         super().__init__(name=name)
 
     def put(self, values: dict) -> None:
-        """Set the readout's signals (keys: the settings above and the StepResult fields)."""
+        """Set the readout's signals (keys: the settings above, the StepResult fields and, for a spin_down, the
+        CALIBRATION_FIELDS; those not given are reset)."""
+        for key, (_kind, default) in CALIBRATION_FIELDS.items():
+            self._setters[key](values.get(key, default))
         for key, value in values.items():
             if key in self._setters:
                 self._setters[key](value)

@@ -17,14 +17,14 @@ from typing import Any
 
 from bluesky.callbacks import LiveTable
 
-from spinner_lab.plans.devices import RESULT_FIELDS
+from spinner_lab.plans.devices import CALIBRATION_FIELDS, RESULT_FIELDS
 
 READOUT = "step"
 """Name of the StepResultReadout device (its signals are ``step-<field>`` in the documents)."""
 
 RESULT_COLUMNS = ("index", "label", "frequency_hz", "gamma_g", "displacement_mm", "initial_phase_rad", "settled",
-                  "settle_s", *RESULT_FIELDS)
-"""Columns of results.csv."""
+                  "settle_s", *RESULT_FIELDS, "measure", *CALIBRATION_FIELDS)
+"""Columns of results.csv (new ones are appended: a results table of an older plan keeps its own header)."""
 
 TABLE_COLUMNS = ("label", "frequency_hz", "gamma_g", "mode", "mean_phase_rad", "std_phase_rad", "revolutions")
 
@@ -50,8 +50,12 @@ class ResultsTable:
         elif name == "event" and doc["descriptor"] in self._primary:
             row = {c: doc["data"].get(f"{READOUT}-{c}") for c in RESULT_COLUMNS}
             new = not self.path.is_file()
+            columns = RESULT_COLUMNS
+            if not new:  # resumed: the table's own header
+                with open(self.path, newline="") as fh:
+                    columns = tuple(next(csv.reader(fh), RESULT_COLUMNS))
             with open(self.path, "a", newline="") as fh:
-                writer = csv.DictWriter(fh, fieldnames=RESULT_COLUMNS)
+                writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
                 if new:
                     writer.writeheader()
                 writer.writerow(row)

@@ -194,5 +194,27 @@ class PlanVerb(Verb):
         if args.resume is None:
             (plan_dir / "plan.yaml").write_text(yaml.safe_dump(cfg.raw, sort_keys=False))
         status = PlanRunner(cfg, plan_dir).run()
+        if status == 0:
+            status = finish_plan(cfg, plan_dir)
         print(plan_dir)
         return status
+
+
+def finish_plan(cfg: PlanConfig, plan_dir: Path) -> int:
+    """After every step is done: the calibration (spin_down, free_speed steps) into ``calibration.yaml`` and the
+    rig's description; 0, or 1 when that fails (the results stay)."""
+    from spinner_lab.plans.calibration import write_plan_calibration
+
+    rig = cfg.run.description.get("rig")
+    rig_file = Path(rig["file"]) if isinstance(rig, dict) and rig.get("file") else None
+    try:
+        calibration = write_plan_calibration(plan_dir / "results.csv", cfg.run.sim_params["gamma_ref_g"],
+                                             plan_dir / "calibration.yaml", rig_file)
+    except (ValueError, OSError) as exc:
+        print(f"spinner-lab plan: no calibration: {exc}", file=sys.stderr)
+        return 1
+    if calibration is not None:
+        where = f" and {rig_file}" if rig_file else ""
+        print(f"spinner-lab plan: calibration {calibration['sim']} written to {plan_dir / 'calibration.yaml'}{where}",
+              file=sys.stderr)
+    return 0

@@ -31,8 +31,17 @@ from spinner_lab.run_config import RunConfig
 G_MM_S2 = 9806.65
 """Standard gravity, mm/s^2 (gamma_g is in units of g)."""
 
+MEASURES = ("phase", "free_speed", "spin_down")
+"""What a step measures (``measure``)."""
+
+MIN_SPIN_DOWN_FRAME_RATE_HZ = 30.0
+"""A spin-down (tau_nu ~ 0.5 s) needs frames this often (3 fps sees one frame of it)."""
+
 STEP_PARAMS = (
     ParamSpec("label", "", "a name for the step (in the results table)"),
+    ParamSpec("measure", "phase", "phase: settle the phase, hold, the pair's phase and mode; free_speed: settle "
+              "the speeds, hold, each spinner's mean speed; spin_down: settle the speeds, cut the drive, fit each "
+              "spinner's decay Omega0 exp(-t/tau_nu)", choices=MEASURES),
     ParamSpec("frequency_hz", 90.0, "drive frequency, Hz", 1.0, 1000.0),
     ParamSpec("gamma_g", 1.6, "peak bath acceleration, g (or give displacement_mm)", 0.0, 10.0),
     ParamSpec("displacement_mm", 0.049, "peak bath displacement a = gamma / omega^2, mm (gamma follows f^2)",
@@ -51,6 +60,12 @@ STEP_PARAMS = (
               "new initial phase from the bath); simulation: the reset to initial_phase_rad does that"),
     ParamSpec("rest_timeout_s", 120.0, "longest wait for the pair to stop (run time), s", 1.0, 1e5),
     ParamSpec("operator_prompt", "", "ask the operator this before the step and wait for the answer"),
+    ParamSpec("speed_window_s", 1.0, "free_speed, spin_down: the speeds have settled when their means over this "
+              "window differ from the window before's by less than speed_tolerance, s (run time)", 0.01, 1e4),
+    ParamSpec("speed_tolerance", 0.005, "free_speed, spin_down: relative change of the windowed mean speeds "
+              "taken as settled", 1e-6, 1.0),
+    ParamSpec("decay_s", 3.0, "spin_down: run time the decay is tracked after the cut, s (several tau_nu)", 0.1,
+              1e4),
 )
 """Every key a step (or ``defaults``) may hold."""
 
@@ -161,9 +176,13 @@ def _run_problems(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:
     if len(run.description.get("spinners", [])) != 2:
         problems.append("run.spinners: a plan measures a pair; give exactly two spinners")
     ceiling = run.shaker_params.get("ceiling_g")
+    rate_hz = run.sim_params.get("frame_rate_hz", 0.0)
     for i, s in enumerate(steps):
         if ceiling is not None and s.get("gamma_g", 0.0) > ceiling:
             problems.append(f"steps[{i}]: gamma_g {s['gamma_g']:.3f} g is above the shaker ceiling {ceiling} g")
+        if s.get("measure") == "spin_down" and rate_hz < MIN_SPIN_DOWN_FRAME_RATE_HZ:
+            problems.append(f"steps[{i}]: a spin_down needs camera.frame_rate_hz >= {MIN_SPIN_DOWN_FRAME_RATE_HZ:g} "
+                            f"(tau_nu ~ 0.5 s), the run has {rate_hz:g} Hz")
     return problems
 
 
@@ -178,4 +197,8 @@ def load(path: Path) -> PlanConfig:
         raise ValueError(f"cannot read plan {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise ValueError(f"plan {path} is not valid YAML: {exc}") from None
+    run = raw.get("run") if isinstance(raw, Mapping) else None
+    if isinstance(run, Mapping) and isinstance(run.get("rig"), str) and run["rig"]:
+        # relative to the plan file; absolute in the stored plan.yaml (resume, calibration)
+        raw["run"] = {**run, "rig": str((path.parent / run["rig"]).resolve())}
     return from_dict(raw or {})

@@ -1,8 +1,12 @@
 """The bluesky plans of a plan file: one run, one checkpointed step after another, one event per step.
 
 A step: (ask the operator,) set the drive and wait for HOLDING, (simulation: reset the pair
-to its initial phase,) wait until settled, hold N revolutions, then read its result into the
-primary stream. Every step's start, hold and end are published on ``plan/events``.
+to its initial phase,) then measure, and read its result into the primary stream. What it
+measures (``measure``): ``phase``: wait until the phase has settled, hold N revolutions, the
+pair's phase and mode; ``free_speed``: wait until the speeds have settled, hold N revolutions,
+each spinner's mean speed; ``spin_down``: wait until the speeds have settled, cut the drive
+(the shaker's quick stop, not a ramp), track the decay, fit Omega0 exp(-t/tau_nu) per spinner.
+Every step's start, hold (or cut) and end are published on ``plan/events``.
 """
 
 from __future__ import annotations
@@ -14,12 +18,14 @@ from typing import Any
 
 import bluesky.plan_stubs as bps
 import bluesky.preprocessors as bpp
+import numpy as np
 from spinner_common.phase import DEATH_FRACTION
 
+from spinner_lab.plans.calibration import decay_window, fit_decay
 from spinner_lab.plans.devices import DriveSetpoint, OperatorPrompt, Pair, Shaker, SimReset, StepResultReadout
 from spinner_lab.plans.plan_file import PlanConfig
 from spinner_lab.plans.ros_link import RosLink
-from spinner_lab.plans.step_analysis import PairSamples, current_phase_rad, settled, step_result
+from spinner_lab.plans.step_analysis import PairSamples, current_phase_rad, settled, speeds_settled, step_result
 
 POLL_S = 0.5
 """Wall seconds between looks at the pair while settling and holding."""
@@ -83,19 +89,101 @@ def _settle_and_hold(index: int, step: dict[str, Any], link: RosLink, start: flo
         yield from bps.sleep(POLL_S)
         if link.interruptions != interruptions:
             return None
-    hold_start = float(samples.t_s[-1])
+    hold = yield from _hold(index, step, link, float(samples.t_s[-1]), ok, interruptions, progress)
+    return None if hold is None else (reference, ok, float(samples.t_s[-1]), hold)
+
+
+def _hold(index: int, step: dict[str, Any], link: RosLink, hold_start: float, ok: bool, interruptions: int,
+          progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, PairSamples | None]:
+    """Hold ``hold_revolutions`` from ``hold_start``; the hold's samples, or None if a suspension cut in."""
+    label = step["label"]
     link.publish_event({"event": "hold_start", "index": index, "label": label, "run_time_s": hold_start,
                         "settled": ok})
     while True:
         hold = link.samples(since_s=hold_start)
         if hold.t_s.size >= REFERENCE_SAMPLES and (hold.revolutions() >= step["hold_revolutions"]
                                                    or hold.t_s[-1] - hold_start > step["hold_timeout_s"]):
-            return reference, ok, hold_start, hold
+            return hold
         progress("holding", {"index": index, "label": label, "phase_rad": current_phase_rad(hold),
                              "fraction": hold.revolutions() / step["hold_revolutions"]})
         yield from bps.sleep(POLL_S)
         if link.interruptions != interruptions:
             return None
+
+
+def _settle_speeds(index: int, step: dict[str, Any], link: RosLink, start: float, interruptions: int,
+                   progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, tuple | None]:
+    """Wait until the pair's windowed mean speeds settle (or the settle timeout); (settled, run time), or None
+    if a suspension cut in."""
+    yield from _wait_for_samples(link, start - 1e-9, REFERENCE_SAMPLES)
+    while True:
+        samples = link.samples(since_s=start)
+        if speeds_settled(samples, step["speed_window_s"], step["speed_tolerance"]):
+            return True, float(samples.t_s[-1])
+        if samples.t_s[-1] - start > step["settle_timeout_s"]:
+            return False, float(samples.t_s[-1])
+        progress("settling", {"index": index, "label": step["label"], "phase_rad": math.nan})
+        yield from bps.sleep(POLL_S)
+        if link.interruptions != interruptions:
+            return None
+
+
+def _free_speed(index: int, step: dict[str, Any], dev: PlanDevices, start: float, interruptions: int,
+                progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, tuple | None]:
+    """Settle the speeds, hold; (values, settled, hold start) or None if a suspension cut in."""
+    link = dev.link
+    settled_at = yield from _settle_speeds(index, step, link, start, interruptions, progress)
+    if settled_at is None:
+        return None
+    ok, hold_start = settled_at
+    hold = yield from _hold(index, step, link, hold_start, ok, interruptions, progress)
+    if hold is None:
+        return None
+    hold = hold.first_revolutions(step["hold_revolutions"], min_samples=REFERENCE_SAMPLES)
+    return step_result(hold, hold.mean_speed_rad_s()).to_dict(), ok, hold_start
+
+
+def _spin_down(index: int, step: dict[str, Any], dev: PlanDevices, start: float, interruptions: int,
+               progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, tuple | None]:
+    """Settle the speeds, cut the drive (the shaker's quick stop), track the decay for ``decay_s``, fit it per
+    spinner; (values, settled, cut time) or None if a suspension cut in before the cut."""
+    link = dev.link
+    label = step["label"]
+    settled_at = yield from _settle_speeds(index, step, link, start, interruptions, progress)
+    if settled_at is None:
+        return None
+    ok, _ = settled_at
+    cut_s = link.now_s()
+    before = link.samples(since_s=cut_s - step["speed_window_s"])
+    link.publish_event({"event": "cut", "index": index, "label": label, "run_time_s": cut_s, "settled": ok})
+    progress("cut", {"index": index, "label": label})
+    yield from bps.mv(dev.shaker, DriveSetpoint(step["frequency_hz"], 0.0))
+    while link.now_s() - cut_s < step["decay_s"]:
+        progress("decay", {"index": index, "label": label, "fraction": (link.now_s() - cut_s) / step["decay_s"]})
+        yield from bps.sleep(POLL_S)
+    decay = link.samples(since_s=cut_s + 1e-9)
+    decay = PairSamples(*(a[decay.t_s <= cut_s + step["decay_s"]] for a in (decay.t_s, decay.theta_rad,
+                                                                             decay.omega_rad_s)))
+    values = step_result(before, before.mean_speed_rad_s()).to_dict()
+    values["t_end_s"] = float(decay.t_s[-1]) if decay.t_s.size else values["t_end_s"]
+    for k in range(2):
+        speed_before = float(np.mean(np.abs(before.omega_rad_s[:, k])))
+        window = decay_window(decay.t_s, decay.omega_rad_s[:, k], speed_before)
+        fit = fit_decay(decay.t_s[window], decay.omega_rad_s[window, k])
+        values |= {f"tau_nu_{k + 1}_s": fit.tau_nu_s, f"tau_nu_{k + 1}_err_s": fit.tau_nu_err_s,
+                   f"omega0_{k + 1}_rad_s": speed_before, f"decay_samples_{k + 1}": fit.samples}
+    return values, ok, cut_s
+
+
+def _phase(index: int, step: dict[str, Any], dev: PlanDevices, start: float, interruptions: int,
+           progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, tuple | None]:
+    """Settle the phase, hold; (values, settled, hold start) or None if a suspension cut in."""
+    outcome = yield from _settle_and_hold(index, step, dev.link, start, interruptions, progress)
+    if outcome is None:
+        return None
+    reference, ok, hold_start, hold = outcome
+    result = step_result(hold.first_revolutions(step["hold_revolutions"], min_samples=REFERENCE_SAMPLES), reference)
+    return result.to_dict(), ok, hold_start
 
 
 def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
@@ -123,16 +211,16 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
     else:
         start = link.now_s()
     progress("settling", {"index": index, "label": label})
-    while (outcome := (yield from _settle_and_hold(index, step, link, start, interruptions, progress))) is None:
+    measure = {"phase": _phase, "free_speed": _free_speed, "spin_down": _spin_down}[step["measure"]]
+    while (outcome := (yield from measure(index, step, dev, start, interruptions, progress))) is None:
         interruptions = link.interruptions  # resumed: the moves since the checkpoint were redone
         start = link.now_s()
         link.publish_event({"event": "step_restart", "index": index, "label": label, "run_time_s": start})
-    reference, ok, hold_start, hold = outcome
-    result = step_result(hold.first_revolutions(step["hold_revolutions"], min_samples=REFERENCE_SAMPLES), reference)
-    values = {"index": index, "label": label, "frequency_hz": step["frequency_hz"], "gamma_g": step["gamma_g"],
-              "displacement_mm": step["displacement_mm"],
+    result, ok, hold_start = outcome
+    values = {"index": index, "label": label, "measure": step["measure"], "frequency_hz": step["frequency_hz"],
+              "gamma_g": step["gamma_g"], "displacement_mm": step["displacement_mm"],
               "initial_phase_rad": step["initial_phase_rad"] if step["reset_phase"] else math.nan,
-              "settled": ok, "settle_s": hold_start - start, **result.to_dict()}
+              "settled": ok, "settle_s": hold_start - start, **result}
     dev.readout.put(values)
     yield from bps.trigger_and_read([dev.readout])
     link.publish_event({"event": "step_end", **values})

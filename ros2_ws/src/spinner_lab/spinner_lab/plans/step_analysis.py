@@ -84,6 +84,21 @@ def settled(samples: PairSamples, tolerance_rad: float, reference_speed_rad_s: f
     return float(np.max(last) - np.min(last)) < tolerance_rad
 
 
+def speeds_settled(samples: PairSamples, window_s: float, tolerance: float) -> bool:
+    """Whether each spinner's mean |speed| over the last ``window_s`` differs from its mean over the window
+    before by less than ``tolerance`` (relative to the larger of the two); needs two windows of samples."""
+    if samples.t_s.size < 4 or samples.t_s[-1] - samples.t_s[0] < 2.0 * window_s:
+        return False
+    t_end = samples.t_s[-1]
+    last = np.abs(samples.omega_rad_s[samples.t_s > t_end - window_s])
+    before = np.abs(samples.omega_rad_s[(samples.t_s > t_end - 2 * window_s) & (samples.t_s <= t_end - window_s)])
+    if last.shape[0] < 2 or before.shape[0] < 2:
+        return False
+    a, b = last.mean(axis=0), before.mean(axis=0)
+    scale = np.maximum(np.maximum(a, b), 1e-12)
+    return bool(np.all(np.abs(a - b) / scale < tolerance))
+
+
 @dataclass(frozen=True)
 class StepResult:
     """One step's result over its hold (angles in rad, speeds rad/s, times run-time s).

@@ -166,8 +166,7 @@ class SimNode(Node):
         budget_end = time.monotonic() + 0.05  # stay responsive: at most 50 ms of work per tick
         while self.sim_target_s + step <= target and time.monotonic() < budget_end:
             t_next = self.sim_target_s + step
-            next_frame_t = self.frame_index * frame_period
-            if next_frame_t <= t_next:
+            while (next_frame_t := self.frame_index * frame_period) <= t_next:  # frames may come faster than steps
                 self.rig.advance_to(max(next_frame_t, self.rig.t_s))
                 self.publish_frame(next_frame_t)
                 self.frame_index += 1

@@ -29,6 +29,9 @@ from spinner_lab.plans.step_analysis import StepResult, current_phase_rad
 PUMP_PERIOD_S = 0.1
 """Wall seconds between refreshes of the devices' signals from the link."""
 
+STALE_STATES = 5
+"""shaker/state messages after an accepted set point that may still predate it (delivered late)."""
+
 
 @dataclass(frozen=True)
 class DriveSetpoint:
@@ -82,8 +85,13 @@ class Shaker(StandardReadable):
                     raise
                 await asyncio.sleep(PUMP_PERIOD_S)
         await asyncio.sleep(2 * PUMP_PERIOD_S)  # the state published after the request
+        accepted_at = self._link.shaker_states
         while True:
             s = self._link.shaker()
+            if not stopping and s is not None and s.state == "IDLE" \
+                    and self._link.shaker_states > accepted_at + STALE_STATES:
+                raise RuntimeError(f"the shaker was stopped while going to {value} (shaker/stop from elsewhere: "
+                                   "spinner-lab stop, the live view, an operator)")
             # a FAULT is the suspenders' to handle (the plan waits, then redoes this set); else the timeout ends it
             if s is not None and (s.state == "IDLE" if stopping else (
                     s.state == "HOLDING" and abs(s.frequency_hz - value.frequency_hz) < 1e-6

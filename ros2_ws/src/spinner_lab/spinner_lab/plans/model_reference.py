@@ -16,15 +16,10 @@ from typing import Any
 
 import yaml
 from spinner_sim.analysis import wavelength_mm
-from spinner_sim.node_params import PARAMS as SIM_PARAMS
 from spinner_sim.run_section import model_config
 
 from spinner_lab.plans.plan_file import PlanConfig
 from spinner_sim import params as model_params
-
-
-def _sim_value(cfg: PlanConfig, name: str) -> Any:
-    return cfg.run.sim_params.get(name, next(p.default for p in SIM_PARAMS if p.name == name))
 
 
 def sweep_mean_phase(cfg: PlanConfig, step: dict[str, Any], work_dir: Path, revolutions: float = 6.0,
@@ -40,8 +35,8 @@ def sweep_mean_phase(cfg: PlanConfig, step: dict[str, Any], work_dir: Path, revo
         raise ValueError(f"initial phase {phi0} is not on the sweep's grid {grid}")
     run = cfg.run.to_dict()
     spinners = run["spinners"]
-    ratio = step["gamma_g"] / _sim_value(cfg, "gamma_ref_g")
-    free = [s["free_speed_rad_s"] * ratio ** _sim_value(cfg, "free_speed_exponent") for s in spinners]
+    ratio = step["gamma_g"] / cfg.sim_value("gamma_ref_g")
+    free = [s["free_speed_rad_s"] * ratio ** cfg.sim_value("free_speed_exponent") for s in spinners]
     sets = [f"drive.frequency_hz={step['frequency_hz']!r}", f"drive.gamma_g={step['gamma_g']!r}",
             *(f"spinners.{k}.free_speed_rad_s={v!r}" for k, v in enumerate(free))]
     base = model_params.from_dict(model_params.apply_overrides(model_config(run), sets))

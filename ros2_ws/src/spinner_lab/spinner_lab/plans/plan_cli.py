@@ -85,7 +85,7 @@ class PlanRunner:
                 print(f"spinner-lab plan: WARNING: a node that is not part of the plan is on its graph: "
                       f"{f.describe()}", file=sys.stderr)
             dead = supervisor.exited()
-            if dead:
+            if dead and not monitor.stopping:  # stopping: the plan's teardown stops them
                 d = dead[0]
                 self.request_stop(f"node '{d.name}' exited with code {d.returncode}:\n{d.log_tail}")
                 return
@@ -251,7 +251,7 @@ def finish_plan(cfg: PlanConfig, plan_dir: Path) -> int:
     rig = cfg.run.description.get("rig")
     rig_file = Path(rig["file"]) if isinstance(rig, dict) and rig.get("file") else None
     try:
-        calibration = write_plan_calibration(plan_dir / "results.csv", cfg.run.sim_params["gamma_ref_g"],
+        calibration = write_plan_calibration(plan_dir / "results.csv", cfg.sim_value("gamma_ref_g"),
                                              plan_dir / "calibration.yaml", rig_file)
     except (ValueError, OSError) as exc:
         print(f"spinner-lab plan: no calibration: {exc}", file=sys.stderr)

@@ -100,6 +100,12 @@ class PlanConfig:
         """Whether the plan drives the simulated rig."""
         return self.run.mode == "sim"
 
+    def sim_value(self, name: str) -> Any:
+        """The simulated rig's parameter ``name`` (the run's, else the node's default)."""
+        from spinner_sim.node_params import PARAMS
+
+        return self.run.sim_params.get(name, next(p.default for p in PARAMS if p.name == name))
+
 
 def gamma_from_displacement_g(displacement_mm: float, frequency_hz: float) -> float:
     """Peak acceleration (g) of a sinusoidal displacement of amplitude ``displacement_mm`` at ``frequency_hz``."""

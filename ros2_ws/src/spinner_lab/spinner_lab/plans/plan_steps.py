@@ -21,7 +21,7 @@ import bluesky.preprocessors as bpp
 import numpy as np
 from spinner_common.phase import DEATH_FRACTION
 
-from spinner_lab.plans.calibration import decay_window, fit_decay
+from spinner_lab.plans.calibration import DECAY_FROM_FRACTION, decay_window, fit_decay
 from spinner_lab.plans.devices import DriveSetpoint, OperatorPrompt, Pair, Shaker, SimReset, StepResultReadout
 from spinner_lab.plans.plan_file import PlanConfig
 from spinner_lab.plans.ros_link import RosLink
@@ -158,20 +158,24 @@ def _spin_down(index: int, step: dict[str, Any], dev: PlanDevices, start: float,
     link.publish_event({"event": "cut", "index": index, "label": label, "run_time_s": cut_s, "settled": ok})
     progress("cut", {"index": index, "label": label})
     yield from bps.mv(dev.shaker, DriveSetpoint(step["frequency_hz"], 0.0))
-    while link.now_s() - cut_s < step["decay_s"]:
-        progress("decay", {"index": index, "label": label, "fraction": (link.now_s() - cut_s) / step["decay_s"]})
+    speed_before = np.mean(np.abs(before.omega_rad_s), axis=0)
+    while True:  # the decay starts when the pair sees the drive gone (the cut's messages take their time)
+        decay = link.samples(since_s=cut_s + 1e-9)
+        dropped = decay.t_s[np.all(np.abs(decay.omega_rad_s) < DECAY_FROM_FRACTION * speed_before, axis=1)]
+        tracked_s = decay.t_s[-1] - dropped[0] if dropped.size else 0.0
+        if tracked_s >= step["decay_s"] or (decay.t_s.size and decay.t_s[-1] - cut_s > step["settle_timeout_s"]):
+            break
+        progress("decay", {"index": index, "label": label, "fraction": tracked_s / step["decay_s"]})
         yield from bps.sleep(POLL_S)
-    decay = link.samples(since_s=cut_s + 1e-9)
-    decay = PairSamples(*(a[decay.t_s <= cut_s + step["decay_s"]] for a in (decay.t_s, decay.theta_rad,
-                                                                             decay.omega_rad_s)))
+    if dropped.size:
+        decay = decay.since(cut_s).first_until(dropped[0] + step["decay_s"])
     values = step_result(before, before.mean_speed_rad_s()).to_dict()
     values["t_end_s"] = float(decay.t_s[-1]) if decay.t_s.size else values["t_end_s"]
     for k in range(2):
-        speed_before = float(np.mean(np.abs(before.omega_rad_s[:, k])))
-        window = decay_window(decay.t_s, decay.omega_rad_s[:, k], speed_before)
+        window = decay_window(decay.t_s, decay.omega_rad_s[:, k], float(speed_before[k]))
         fit = fit_decay(decay.t_s[window], decay.omega_rad_s[window, k])
         values |= {f"tau_nu_{k + 1}_s": fit.tau_nu_s, f"tau_nu_{k + 1}_err_s": fit.tau_nu_err_s,
-                   f"omega0_{k + 1}_rad_s": speed_before, f"decay_samples_{k + 1}": fit.samples}
+                   f"omega0_{k + 1}_rad_s": float(speed_before[k]), f"decay_samples_{k + 1}": fit.samples}
     return values, ok, cut_s
 
 

@@ -22,6 +22,10 @@ from spinner_lab.plans.step_analysis import PairSamples
 EVENTS_DEPTH = 1000
 """plan/events kept for late subscribers (a plan's marks: a few per step)."""
 
+PAIR_DEPTH = 1000
+"""spinners/state messages queued for the plan (a simulated rig catching up after a stall sends bursts; a
+spin-down's decay must not be lost in one)."""
+
 BUFFER_SAMPLES = 200_000
 """Pair states kept (a day at 3 fps)."""
 
@@ -60,13 +64,15 @@ class RosLink:
         self.node = rclpy.create_node(node_name, context=self._context)
         self._lock = threading.Lock()
         self._shaker: ShakerReading | None = None
+        self.shaker_states = 0
+        """shaker/state messages received so far."""
         self._rows: deque[tuple[float, float, float, float, float]] = deque(maxlen=BUFFER_SAMPLES)
         self._lost = False
         self.interruptions = 0
         """Suspensions cleared so far (the suspenders count them; a step restarts its settling after one)."""
         self._statuses: tuple[int, ...] = ()
         self.node.create_subscription(ShakerState, "shaker/state", self._on_shaker, 10)
-        self.node.create_subscription(SpinnerStateArray, "spinners/state", self._on_pair, 100)
+        self.node.create_subscription(SpinnerStateArray, "spinners/state", self._on_pair, PAIR_DEPTH)
         # transient local: a recorder that discovers the topic late still gets every mark
         events_qos = QoSProfile(depth=EVENTS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -88,6 +94,7 @@ class RosLink:
                                 float(msg.gamma_meas_g), msg.fault)
         with self._lock:
             self._shaker = reading
+            self.shaker_states += 1
 
     def _on_pair(self, msg) -> None:
         if len(msg.spinners) < 2:

@@ -33,6 +33,11 @@ class PairSamples:
         keep = self.t_s >= t0_s
         return PairSamples(self.t_s[keep], self.theta_rad[keep], self.omega_rad_s[keep])
 
+    def first_until(self, t1_s: float) -> PairSamples:
+        """The samples at t <= t1_s."""
+        keep = self.t_s <= t1_s
+        return PairSamples(self.t_s[keep], self.theta_rad[keep], self.omega_rad_s[keep])
+
     def mean_speed_rad_s(self) -> float:
         """Mean |speed| of both spinners, rad/s (0 without samples)."""
         return float(np.mean(np.abs(self.omega_rad_s))) if self.t_s.size else 0.0

@@ -22,10 +22,10 @@ defaults:
   speed_window_s: 2.0
   speed_tolerance: 0.002
   settle_timeout_s: 120
-steps:
-  - {label: g1.0, gamma_g: 1.0}
-  - {label: g1.2, gamma_g: 1.2}
-  - {label: g1.4, gamma_g: 1.4}
-  - {label: g1.6, gamma_g: 1.6}
-  - {label: g1.8, gamma_g: 1.8}
-  - {label: g2.0, gamma_g: 2.0}
+steps:                         # up to the shaker's ceiling at 90 Hz, 1.71 g
+  - {label: g1.00, gamma_g: 1.0}
+  - {label: g1.15, gamma_g: 1.15}
+  - {label: g1.30, gamma_g: 1.3}
+  - {label: g1.45, gamma_g: 1.45}
+  - {label: g1.60, gamma_g: 1.6}
+  - {label: g1.70, gamma_g: 1.7}

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import re
 import sys
 import time
@@ -38,6 +39,22 @@ from spinner_lab.session.schema import message_definition, type_hash
 from spinner_lab.session_options import add_recorder_arguments
 
 NODE_NAME = "recorder"
+
+MARKS_TOPIC = "/plan/events"
+"""The plan's marks (std_msgs/String, one JSON object each); a mark holding ``mcap_metadata: {name, data}``
+is also written as an MCAP metadata record of that name (a plan step's settings and result)."""
+
+
+def mark_metadata(data: bytes) -> tuple[str, dict[str, str]] | None:
+    """The (name, data) of the MCAP metadata record a raw plan mark asks for, or None."""
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import String
+
+    try:
+        meta = json.loads(deserialize_message(data, String).data)["mcap_metadata"]
+        return str(meta["name"]), {str(k): str(v) for k, v in meta["data"].items()}
+    except (ValueError, KeyError, TypeError, AttributeError):
+        return None
 
 
 def message_class(type_name: str) -> type:
@@ -131,6 +148,8 @@ class RecorderNode(Node):
             if log_ns == 0:
                 log_ns = msg_info["received_timestamp"]
             self._writer.submit(topic, data, log_ns, msg_info["source_timestamp"])
+            if topic == MARKS_TOPIC and (record := mark_metadata(data)) is not None:
+                self._writer.add_session_record(*record)
 
         def on_lost(status) -> None:
             self._writer.count_drop(topic, int(status.total_count_change))

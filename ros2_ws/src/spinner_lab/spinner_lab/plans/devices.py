@@ -114,8 +114,8 @@ class Pair(StandardReadable):
             self.mean_speed_rad_s, self._set_speed = soft_signal_r_and_setter(float, math.nan, units="rad/s")
             self.lost, self._set_lost = soft_signal_r_and_setter(bool, False)
         super().__init__(name=name)
-        self.window_s = 600.0
-        """Run-time seconds of samples the phase signal is computed from."""
+        self.window_s = 120.0
+        """Run-time seconds of samples the phase signal is computed from (a few revolutions: refreshed at 10 Hz)."""
 
     def refresh(self) -> None:
         """Copy the link's latest pair state into the signals (the phase: one-revolution mean, folded)."""

@@ -179,6 +179,17 @@ def _spin_down(index: int, step: dict[str, Any], dev: PlanDevices, start: float,
     return values, ok, cut_s
 
 
+STEP_RECORD = "spinner_lab.plan_step"
+"""Name prefix of a step's MCAP metadata record (``<prefix>.<index>.<label>``)."""
+
+
+def step_metadata(values: dict[str, Any]) -> dict[str, Any]:
+    """The MCAP metadata record of a finished step (the recorder writes it): its settings and result as strings;
+    ``t_start_s``/``t_end_s`` (run time, the messages' stamps) bound the step in the recording."""
+    return {"name": f"{STEP_RECORD}.{values['index']:03d}.{values['label']}",
+            "data": {k: repr(v) if isinstance(v, float) else str(v) for k, v in values.items()}}
+
+
 def _phase(index: int, step: dict[str, Any], dev: PlanDevices, start: float, interruptions: int,
            progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, tuple | None]:
     """Settle the phase, hold; (values, settled, hold start) or None if a suspension cut in."""
@@ -208,17 +219,18 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
     if step["from_rest"] and not (step["reset_phase"] and dev.sim_reset is not None):
         yield from _come_to_rest(index, step, dev, progress)
     yield from bps.mv(dev.shaker, DriveSetpoint(step["frequency_hz"], step["gamma_g"], step["ramp_time_s"]))
+    # from now on the pair feels the new drive: samples before (still arriving, on a loaded machine) do not count
     if step["reset_phase"] and dev.sim_reset is not None:
-        before = link.now_s() or -math.inf
+        before = link.current_s() or -math.inf
         yield from bps.mv(dev.sim_reset, step["initial_phase_rad"])
         start = (yield from _wait_for_samples(link, before, 1)).t_s[0]
     else:
-        start = link.now_s()
+        start = link.current_s()
     progress("settling", {"index": index, "label": label})
     measure = {"phase": _phase, "free_speed": _free_speed, "spin_down": _spin_down}[step["measure"]]
     while (outcome := (yield from measure(index, step, dev, start, interruptions, progress))) is None:
         interruptions = link.interruptions  # resumed: the moves since the checkpoint were redone
-        start = link.now_s()
+        start = link.current_s()
         link.publish_event({"event": "step_restart", "index": index, "label": label, "run_time_s": start})
     result, ok, hold_start = outcome
     values = {"index": index, "label": label, "measure": step["measure"], "frequency_hz": step["frequency_hz"],
@@ -227,7 +239,7 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
               "settled": ok, "settle_s": hold_start - start, **result}
     dev.readout.put(values)
     yield from bps.trigger_and_read([dev.readout])
-    link.publish_event({"event": "step_end", **values})
+    link.publish_event({"event": "step_end", **values, "mcap_metadata": step_metadata(values)})
     progress("done", values)
 
 

@@ -9,6 +9,7 @@ simulation, the camera's clock on the rig), calls ``shaker/set_drive``, ``shaker
 
 from __future__ import annotations
 
+import itertools
 import json
 import threading
 from collections import deque
@@ -52,6 +53,7 @@ class RosLink:
         from rclpy.executors import MultiThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
+        from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
         from std_srvs.srv import Trigger
 
@@ -72,6 +74,9 @@ class RosLink:
         """Suspensions cleared so far (the suspenders count them; a step restarts its settling after one)."""
         self._statuses: tuple[int, ...] = ()
         self.node.create_subscription(ShakerState, "shaker/state", self._on_shaker, 10)
+        self._clock_s: float | None = None
+        self.node.create_subscription(Clock, "/clock", self._on_clock, QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.node.create_subscription(SpinnerStateArray, "spinners/state", self._on_pair, PAIR_DEPTH)
         # transient local: a recorder that discovers the topic late still gets every mark
         events_qos = QoSProfile(depth=EVENTS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
@@ -95,6 +100,10 @@ class RosLink:
         with self._lock:
             self._shaker = reading
             self.shaker_states += 1
+
+    def _on_clock(self, msg) -> None:
+        with self._lock:
+            self._clock_s = msg.clock.sec + msg.clock.nanosec * 1e-9
 
     def _on_pair(self, msg) -> None:
         if len(msg.spinners) < 2:
@@ -123,10 +132,17 @@ class RosLink:
         with self._lock:
             return self._rows[-1][0] if self._rows else None
 
+    def current_s(self) -> float | None:
+        """Run time now: the simulated clock (``/clock``) when there is one and it is ahead of the latest pair
+        state (whose processing may lag behind on a loaded machine), else the latest pair state's time."""
+        with self._lock:
+            latest = self._rows[-1][0] if self._rows else None
+            return max(latest, self._clock_s) if latest is not None and self._clock_s is not None else latest
+
     def samples(self, since_s: float = -np.inf) -> PairSamples:
         """The pair's states at run time >= ``since_s``."""
-        with self._lock:
-            rows = [r for r in self._rows if r[0] >= since_s] if since_s > -np.inf else list(self._rows)
+        with self._lock:  # newest first, as far back as asked: O(samples returned), not O(buffer)
+            rows = list(itertools.takewhile(lambda r: r[0] >= since_s, reversed(self._rows)))[::-1]
         arr = np.asarray(rows, dtype=float).reshape(-1, 5)
         return PairSamples(arr[:, 0], arr[:, 1:3], arr[:, 3:5])
 

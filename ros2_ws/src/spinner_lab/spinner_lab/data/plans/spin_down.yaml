@@ -8,7 +8,7 @@
 name: spin_down
 run:
   mode: sim
-  real_time_factor: 10.0
+  real_time_factor: 5.0
   drive: {frequency_hz: 90.0, gamma_g: 1.6, ramp_g_s: 1.0}
   spinners:                    # far apart: no wave coupling to speak of (free_speed.yaml shares this run)
     - {design: main, chirality: 1, position_mm: [-45.0, 0.0], free_speed_rad_s: 0.19, theta0_rad: 0.0}

@@ -97,6 +97,8 @@ class SimNode(Node):
 
     def apply_live(self, changes: dict[str, Any]) -> None:
         """Apply accepted run-time parameter changes (the pacing keeps the present simulated time)."""
+        if "positions_x_mm" in changes or "positions_y_mm" in changes:
+            self.move_spinners(rig_params({**self.v, **changes}))  # ValueError (e.g. arms touching) refuses it
         if "real_time_factor" in changes:
             self.wall_start = time.monotonic() - self.sim_target_s / changes["real_time_factor"]
         self.v.update(changes)
@@ -105,6 +107,14 @@ class SimNode(Node):
         if "noise_dn" in changes and self.camera_mode:
             self.renderer = FrameRenderer(self.camera, dataclasses.replace(self.renderer.style,
                                                                            noise_dn=changes["noise_dn"]))
+
+    def move_spinners(self, params) -> None:
+        """New centres (a plan's spacing sweep): the model rebuilt there; angles, speeds, drive and time kept."""
+        rig = SimRig(params, self.rig.assumption, self.v["method_torques"])
+        rig.set_drive(self.rig.frequency_hz, self.rig.gamma_g)
+        rig.t_s = self.rig.t_s
+        rig.reset(self.rig.theta_rad, self.rig.omega_rad_s)
+        self.rig = rig
 
     # --- inputs -------------------------------------------------------------------------
     def on_shaker(self, msg: ShakerState) -> None:

@@ -64,9 +64,22 @@ def test_the_verb_refuses_a_bad_plan_with_exit_2_and_creates_nothing(tmp_path):
 
 def test_every_shipped_plan_is_valid():
     names = sorted(p.name for p in plans_dir().glob("*.yaml"))
-    assert "fig3b.yaml" in names and "bistability.yaml" in names
+    assert {"fig3b.yaml", "bistability.yaml", "spacing.yaml", "spin_down.yaml", "free_speed.yaml"} <= set(names)
     for name in names:
         plan_file.load(plans_dir() / name)
     trials = plan_file.load(plans_dir() / "bistability.yaml").steps
     assert len(trials) == 16 and all(s["from_rest"] and s["gamma_g"] == 1.6 for s in trials)
     assert len({round(s["initial_phase_rad"], 6) for s in trials}) == 16
+
+
+def test_a_spacing_sweep_moves_the_pair_along_its_axis_and_refuses_touching_arms():
+    cfg = plan_file.load(plans_dir() / "spacing.yaml")
+    assert sorted({s["d_mm"] for s in cfg.steps}) == [27.0, 28.0, 29.0, 30.0, 31.0, 32.0, 33.0]
+    step = next(s for s in cfg.steps if s["d_mm"] == 31.0)
+    assert step["positions_mm"] == [(-15.5, 0.0), (15.5, 0.0)]
+    assert step["d_over_lambda"] == pytest.approx(31.0 / 28.0 * cfg.steps[3]["d_over_lambda"])  # same f: d / lambda
+    raw = yaml.safe_load((plans_dir() / "spacing.yaml").read_text())
+    raw["steps"][0]["d_mm"] = 8.0
+    with pytest.raises(ConfigError) as err:
+        plan_file.from_dict(raw)
+    assert len(err.value.problems) == 1 and err.value.problems[0].startswith("steps[0].d_mm = 8:")

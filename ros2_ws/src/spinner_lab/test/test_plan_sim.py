@@ -1,6 +1,7 @@
-"""`spinner-lab plan` on the simulated rig (model output): two Fig. 3b points, 6 revolutions each.
+"""`spinner-lab plan` on the simulated rig (model output): two Fig. 3b points, 6 revolutions each, the second
+at another spacing (d = 30 mm: the simulated rig moves its spinners, as spacing.yaml's sweep does).
 
-The steps' mean phases match `spinner-lab sweep` of the same points (same model) to 0.01 rad;
+The steps' mean phases match `spinner-lab sweep` of the same points (same model, same d/lambda) to 0.01 rad;
 the recording marks every step on plan/events (read back with the mcap reader); the results
 table and the event stream are written. The whole figure (7 points) is bench/bench_plan_fig3b.py.
 """
@@ -19,9 +20,9 @@ from spinner_lab.plans.model_reference import sweep_mean_phase
 TOLERANCE_RAD = 0.01
 
 
-def _plan(tmp_path, frequencies):
+def _plan(tmp_path, steps):
     raw = yaml.safe_load((plan_file.plans_dir() / "fig3b.yaml").read_text())
-    raw["steps"] = [{"frequency_hz": f} for f in frequencies]
+    raw["steps"] = steps
     path = tmp_path / "plan.yaml"
     path.write_text(yaml.safe_dump(raw))
     return path
@@ -38,7 +39,7 @@ def _plan_events(bag_dir):
 
 
 def test_fig3b_points_match_the_model_sweep_and_are_marked_in_the_recording(tmp_path):
-    path = _plan(tmp_path, [85.0, 100.0])
+    path = _plan(tmp_path, [{"frequency_hz": 85.0}, {"frequency_hz": 100.0, "d_mm": 30.0}])
     out = tmp_path / "fig3b"
     done = subprocess.run(["spinner-lab", "plan", str(path), "--out", str(out)], capture_output=True, text=True,
                           timeout=400)
@@ -50,6 +51,7 @@ def test_fig3b_points_match_the_model_sweep_and_are_marked_in_the_recording(tmp_
     assert [r["label"] for r in rows] == [s["label"] for s in cfg.steps]
     for row, step in zip(rows, cfg.steps, strict=True):
         assert row["settled"] == "True" and float(row["revolutions"]) >= 6.0
+        assert float(row["d_mm"]) == step["d_mm"] and float(row["d_over_lambda"]) == step["d_over_lambda"]
         model = sweep_mean_phase(cfg, step, tmp_path / "sweep")
         assert row["mode"] == model["mode"]
         assert abs(float(row["mean_phase_rad"]) - float(model["mean_phase_rad"])) < TOLERANCE_RAD, (row, model)

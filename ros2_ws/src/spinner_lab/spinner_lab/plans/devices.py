@@ -182,7 +182,8 @@ class StepResultReadout(StandardReadable):
         with self.add_children_as_readables():
             for field, kind in (("index", int), ("label", str), ("measure", str), ("frequency_hz", float),
                                 ("gamma_g", float),
-                                ("displacement_mm", float), ("initial_phase_rad", float), ("settled", bool),
+                                ("displacement_mm", float), ("d_mm", float), ("d_over_lambda", float),
+                                ("initial_phase_rad", float), ("settled", bool),
                                 ("settle_s", float)):
                 sig, setter = soft_signal_r_and_setter(kind, kind())
                 setattr(self, field, sig)

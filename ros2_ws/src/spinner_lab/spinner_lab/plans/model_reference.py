@@ -40,7 +40,7 @@ def sweep_mean_phase(cfg: PlanConfig, step: dict[str, Any], work_dir: Path, revo
     sets = [f"drive.frequency_hz={step['frequency_hz']!r}", f"drive.gamma_g={step['gamma_g']!r}",
             *(f"spinners.{k}.free_speed_rad_s={v!r}" for k, v in enumerate(free))]
     base = model_params.from_dict(model_params.apply_overrides(model_config(run), sets))
-    (x1, y1), (x2, y2) = (s["position_mm"] for s in spinners)
+    (x1, y1), (x2, y2) = step["positions_mm"]
     d_over_lambda = math.hypot(x2 - x1, y2 - y1) / wavelength_mm(base)
     work_dir.mkdir(parents=True, exist_ok=True)
     run_yaml, out = work_dir / "run.yaml", work_dir / f"sweep_{step['label']}.csv"

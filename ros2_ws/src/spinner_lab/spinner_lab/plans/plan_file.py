@@ -60,6 +60,9 @@ STEP_PARAMS = (
               "new initial phase from the bath); simulation: the reset to initial_phase_rad does that"),
     ParamSpec("rest_timeout_s", 120.0, "longest wait for the pair to stop (run time), s", 1.0, 1e5),
     ParamSpec("operator_prompt", "", "ask the operator this before the step and wait for the answer"),
+    ParamSpec("d_mm", 0.0, "centre spacing of the pair, mm (0: the run's); simulation: the spinners are moved along "
+              "their axis about their midpoint; rig: the plan asks the operator to move the magnets, then continues",
+              0.0, 1000.0),
     ParamSpec("speed_window_s", 1.0, "free_speed, spin_down: the speeds have settled when their means over this "
               "window differ from the window before's by less than speed_tolerance, s (run time)", 0.01, 1e4),
     ParamSpec("speed_tolerance", 0.005, "free_speed, spin_down: relative change of the windowed mean speeds "
@@ -166,6 +169,8 @@ def from_dict(raw: Any) -> PlanConfig:
         problems.append("steps: missing or empty (a list of step mappings)")
     else:
         steps = [_step(i, defaults, s, problems) for i, s in enumerate(raw_steps)]
+    if run is not None and len(run.description.get("spinners", [])) == 2:
+        problems += _place(run, steps)
     labels = [s["label"] for s in steps]
     problems += [f"steps: label {lab!r} is used twice" for lab in sorted({x for x in labels if labels.count(x) > 1})]
     if run is not None:
@@ -173,6 +178,34 @@ def from_dict(raw: Any) -> PlanConfig:
     if problems:
         raise ConfigError(problems)
     return PlanConfig(name=name, run=run, steps=tuple(steps), suspenders=suspenders, raw=dict(raw))
+
+
+def _place(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:
+    """Each step's ``positions_mm`` (its d_mm along the run's pair axis, about its midpoint), ``d_mm`` and
+    ``d_over_lambda`` (at its frequency); problems where the arms would touch."""
+    from spinner_sim.analysis import wavelength_mm
+    from spinner_sim.run_section import model_config
+
+    from spinner_sim import params as model_params
+
+    (x1, y1), (x2, y2) = (s["position_mm"] for s in run.description["spinners"])
+    run_d = math.hypot(x2 - x1, y2 - y1)
+    ux, uy = (x2 - x1) / run_d, (y2 - y1) / run_d
+    mx, my = (x1 + x2) / 2, (y1 + y2) / 2
+    base = model_params.from_dict(model_config(run.description))
+    problems = []
+    for i, s in enumerate(steps):
+        d = s["d_mm"] or run_d
+        s["d_mm"] = d
+        s["positions_mm"] = [(mx - ux * d / 2, my - uy * d / 2), (mx + ux * d / 2, my + uy * d / 2)]
+        try:
+            model_params.check_spacing([model_params.Spinner(position_mm=p, design=sp["design"])
+                                        for p, sp in zip(s["positions_mm"], run.description["spinners"], strict=True)])
+        except ValueError as exc:
+            problems.append(f"steps[{i}].d_mm = {d:g}: {exc}")
+        drive = model_params.Drive(frequency_hz=s["frequency_hz"], gamma_g=max(s.get("gamma_g", 1.0), 1e-6))
+        s["d_over_lambda"] = d / wavelength_mm(base.replace(drive=drive))
+    return problems
 
 
 def _run_problems(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:

@@ -45,6 +45,8 @@ class PlanDevices:
     readout: StepResultReadout
     sim_reset: SimReset | None = None
     operator: OperatorPrompt | None = None
+    positions_mm: list[tuple[float, float]] | None = None
+    """Where the spinners are now (None: the run's centres)."""
 
 
 def _wait_for_samples(link: RosLink, after_s: float, count: int) -> Generator[Any, Any, PairSamples]:
@@ -201,6 +203,20 @@ def _phase(index: int, step: dict[str, Any], dev: PlanDevices, start: float, int
     return result.to_dict(), ok, hold_start
 
 
+def _place(step: dict[str, Any], dev: PlanDevices) -> Generator[Any, Any, None]:
+    """Put the pair at the step's spacing: the simulated rig moves its spinners, on the rig the operator is asked
+    to move the magnets (nothing when the spacing stays)."""
+    where = [tuple(float(x) for x in p) for p in step["positions_mm"]]
+    if where == dev.positions_mm:
+        return
+    if dev.sim_reset is not None:
+        dev.link.move_spinners(where)
+    elif dev.operator is not None:
+        centres = ", ".join(f"({x:g}, {y:g})" for x, y in where)
+        yield from bps.mv(dev.operator, f"move the magnets to d = {step['d_mm']:g} mm (centres {centres} mm)")
+    dev.positions_mm = where
+
+
 def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
              progress: Callable[[str, dict[str, Any]], None]) -> Generator[Any, Any, None]:
     """The plan of one step (see the module's docstring).
@@ -215,6 +231,7 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
     progress("start", {"index": index, "label": label})
     if step["operator_prompt"] and dev.operator is not None:
         yield from bps.mv(dev.operator, step["operator_prompt"])
+    yield from _place(step, dev)
     interruptions = link.interruptions
     if step["from_rest"] and not (step["reset_phase"] and dev.sim_reset is not None):
         yield from _come_to_rest(index, step, dev, progress)
@@ -234,7 +251,8 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
         link.publish_event({"event": "step_restart", "index": index, "label": label, "run_time_s": start})
     result, ok, hold_start = outcome
     values = {"index": index, "label": label, "measure": step["measure"], "frequency_hz": step["frequency_hz"],
-              "gamma_g": step["gamma_g"], "displacement_mm": step["displacement_mm"],
+              "gamma_g": step["gamma_g"], "displacement_mm": step["displacement_mm"], "d_mm": step["d_mm"],
+              "d_over_lambda": step["d_over_lambda"],
               "initial_phase_rad": step["initial_phase_rad"] if step["reset_phase"] else math.nan,
               "settled": ok, "settle_s": hold_start - start, **result}
     dev.readout.put(values)
@@ -256,6 +274,8 @@ def plan(cfg: PlanConfig, dev: PlanDevices, done_labels: set[str],
                 yield from one_step(i, step, dev, progress)
 
     link = dev.link
+    if dev.positions_mm is None:
+        dev.positions_mm = [tuple(float(x) for x in s["position_mm"]) for s in cfg.run.description["spinners"]]
     link.publish_event({"event": "plan_start", "name": cfg.name, "run_time_s": link.now_s()})
     yield from inner()
     link.publish_event({"event": "plan_end", "name": cfg.name, "run_time_s": link.now_s()})

@@ -20,6 +20,9 @@ import numpy as np
 
 from spinner_lab.plans.step_analysis import PairSamples
 
+SIM_NODE = "sim"
+"""The simulated rig's node (its parameter service moves the spinners)."""
+
 EVENTS_DEPTH = 1000
 """plan/events kept for late subscribers (a plan's marks: a few per step)."""
 
@@ -50,6 +53,7 @@ class RosLink:
 
     def __init__(self, node_name: str = "plan") -> None:
         import rclpy
+        from rcl_interfaces.srv import SetParameters
         from rclpy.executors import MultiThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
@@ -87,6 +91,7 @@ class RosLink:
             "stop": self.node.create_client(Trigger, "shaker/stop"),
             "reset_fault": self.node.create_client(Trigger, "shaker/reset_fault"),
             "sim_reset": self.node.create_client(ResetSim, "sim/reset"),
+            "sim_parameters": self.node.create_client(SetParameters, f"{SIM_NODE}/set_parameters"),
         }
         self._executor = MultiThreadedExecutor(num_threads=2, context=self._context)
         self._executor.add_node(self.node)
@@ -179,6 +184,18 @@ class RosLink:
                                                               omega_rad_s=[], restart_time=False), timeout_s)
         if not resp.success:
             raise ValueError(f"sim/reset refused: {resp.message}")
+
+    def move_spinners(self, positions_mm: list[tuple[float, float]], timeout_s: float = 20.0) -> None:
+        """Put the simulated spinners on new centres (mm; blocking); ValueError with the simulator's reason."""
+        from rclpy.parameter import Parameter
+
+        params = [Parameter(f"positions_{axis}_mm", Parameter.Type.DOUBLE_ARRAY, [float(p[k]) for p in positions_mm])
+                  for k, axis in enumerate("xy")]
+        request = self._clients["sim_parameters"].srv_type.Request(parameters=[p.to_parameter_msg() for p in params])
+        resp = self._call("sim_parameters", request, timeout_s)
+        refused = [r.reason for r in resp.results if not r.successful]
+        if refused:
+            raise ValueError(f"the simulated rig refused the spacing {positions_mm}: {refused[0]}")
 
     def close(self) -> None:
         """Wait until the plan's marks are delivered, stop the executor, shut this process's rclpy context down."""

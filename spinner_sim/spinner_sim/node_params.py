@@ -54,7 +54,7 @@ PARAMS = [
 ]
 
 LIVE_PARAMS = ("real_time_factor", "follow_shaker", "frequency_hz", "gamma_g", "noise_dn", "positions_x_mm",
-               "positions_y_mm")
+               "positions_y_mm", "free_speeds_rad_s")
 """Parameters that take effect while running; the others are fixed at start-up."""
 
 SPINNER_LISTS = ("designs", "chiralities", "positions_x_mm", "positions_y_mm", "free_speeds_rad_s", "theta0_rad")

@@ -97,7 +97,7 @@ class SimNode(Node):
 
     def apply_live(self, changes: dict[str, Any]) -> None:
         """Apply accepted run-time parameter changes (the pacing keeps the present simulated time)."""
-        if "positions_x_mm" in changes or "positions_y_mm" in changes:
+        if {"positions_x_mm", "positions_y_mm", "free_speeds_rad_s"} & set(changes):
             self.move_spinners(rig_params({**self.v, **changes}))  # ValueError (e.g. arms touching) refuses it
         if "real_time_factor" in changes:
             self.wall_start = time.monotonic() - self.sim_target_s / changes["real_time_factor"]
@@ -109,7 +109,7 @@ class SimNode(Node):
                                                                            noise_dn=changes["noise_dn"]))
 
     def move_spinners(self, params) -> None:
-        """New centres (a plan's spacing sweep): the model rebuilt there; angles, speeds, drive and time kept."""
+        """New centres or free speeds (a plan's sweep): the model rebuilt; angles, speeds, drive and time kept."""
         rig = SimRig(params, self.rig.assumption, self.v["method_torques"])
         rig.set_drive(self.rig.frequency_hz, self.rig.gamma_g)
         rig.t_s = self.rig.t_s

@@ -183,6 +183,7 @@ class StepResultReadout(StandardReadable):
             for field, kind in (("index", int), ("label", str), ("measure", str), ("frequency_hz", float),
                                 ("gamma_g", float),
                                 ("displacement_mm", float), ("d_mm", float), ("d_over_lambda", float),
+                                ("delta_omega_rad_s", float),
                                 ("initial_phase_rad", float), ("settled", bool),
                                 ("settle_s", float)):
                 sig, setter = soft_signal_r_and_setter(kind, kind())

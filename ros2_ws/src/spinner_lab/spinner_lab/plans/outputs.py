@@ -23,7 +23,8 @@ READOUT = "step"
 """Name of the StepResultReadout device (its signals are ``step-<field>`` in the documents)."""
 
 RESULT_COLUMNS = ("index", "label", "frequency_hz", "gamma_g", "displacement_mm", "initial_phase_rad", "settled",
-                  "settle_s", *RESULT_FIELDS, "measure", *CALIBRATION_FIELDS, "d_mm", "d_over_lambda")
+                  "settle_s", *RESULT_FIELDS, "measure", *CALIBRATION_FIELDS, "d_mm", "d_over_lambda",
+                  "delta_omega_rad_s")
 """Columns of results.csv (new ones are appended: a results table of an older plan keeps its own header)."""
 
 TABLE_COLUMNS = ("label", "frequency_hz", "gamma_g", "mode", "mean_phase_rad", "std_phase_rad", "revolutions")

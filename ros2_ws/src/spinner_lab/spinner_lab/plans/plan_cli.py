@@ -20,6 +20,7 @@ import argparse
 import asyncio
 import dataclasses
 import signal
+import subprocess
 import sys
 import threading
 import time
@@ -245,19 +246,40 @@ class PlanVerb(Verb):
 
 def finish_plan(cfg: PlanConfig, plan_dir: Path) -> int:
     """After every step is done: the calibration (spin_down, free_speed steps) into ``calibration.yaml`` and the
-    rig's description; 0, or 1 when that fails (the results stay)."""
+    rig's description, and the summary pictures; 0, or 1 when that fails (the results stay)."""
+    import csv
+
     from spinner_lab.plans.calibration import write_plan_calibration
+    from spinner_lab.plans.pictures import write_pictures
 
     rig = cfg.run.description.get("rig")
     rig_file = Path(rig["file"]) if isinstance(rig, dict) and rig.get("file") else None
     try:
         calibration = write_plan_calibration(plan_dir / "results.csv", cfg.sim_value("gamma_ref_g"),
                                              plan_dir / "calibration.yaml", rig_file)
-    except (ValueError, OSError) as exc:
-        print(f"spinner-lab plan: no calibration: {exc}", file=sys.stderr)
+        with open(plan_dir / "results.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        pictures = write_pictures(plan_dir, rows, sorted(plan_dir.glob("attempt_*/bag")), model_curve(cfg, plan_dir))
+    except (ValueError, OSError, subprocess.CalledProcessError) as exc:
+        print(f"spinner-lab plan: the plan's summary failed: {exc}", file=sys.stderr)
         return 1
     if calibration is not None:
         where = f" and {rig_file}" if rig_file else ""
         print(f"spinner-lab plan: calibration {calibration['sim']} written to {plan_dir / 'calibration.yaml'}{where}",
               file=sys.stderr)
+    for path in pictures:
+        print(f"spinner-lab plan: picture {path}", file=sys.stderr)
     return 0
+
+
+def model_curve(cfg: PlanConfig, plan_dir: Path) -> list[tuple[float, float]]:
+    """(d / lambda, mean phase) of the model over the plan's range of d / lambda at its first phase step's drive,
+    when the plan asks for it (``pictures.model_curve``) and its phase steps span two spacings or more."""
+    from spinner_lab.plans.model_reference import sweep_rows
+
+    phase = [s for s in cfg.steps if s["measure"] == "phase"]
+    spread = sorted({round(s["d_over_lambda"], 6) for s in phase})
+    if not (cfg.pictures.get("model_curve") and len(spread) >= 2):
+        return []
+    rows = sweep_rows(cfg, phase[0], plan_dir / "model", (spread[0], spread[-1], cfg.pictures["model_points"]))
+    return [(float(r["d_over_lambda"]), float(r["mean_phase_rad"])) for r in rows]

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
@@ -63,6 +63,9 @@ STEP_PARAMS = (
     ParamSpec("d_mm", 0.0, "centre spacing of the pair, mm (0: the run's); simulation: the spinners are moved along "
               "their axis about their midpoint; rig: the plan asks the operator to move the magnets, then continues",
               0.0, 1000.0),
+    ParamSpec("delta_omega_rad_s", 0.0, "free speed of spinner 2 minus spinner 1's, rad/s at the sim's gamma_ref_g "
+              "(Fig. 6g; spinner 1 keeps the run's; absent: the run's pair); simulation: set on the simulated rig; "
+              "rig: the plan asks the operator to put in such a pair", -10.0, 10.0),
     ParamSpec("speed_window_s", 1.0, "free_speed, spin_down: the speeds have settled when their means over this "
               "window differ from the window before's by less than speed_tolerance, s (run time)", 0.01, 1e4),
     ParamSpec("speed_tolerance", 0.005, "free_speed, spin_down: relative change of the windowed mean speeds "
@@ -72,7 +75,14 @@ STEP_PARAMS = (
 )
 """Every key a step (or ``defaults``) may hold."""
 
-TOP_LEVEL_KEYS = ("name", "run", "defaults", "steps", "suspenders")
+TOP_LEVEL_KEYS = ("name", "run", "defaults", "steps", "suspenders", "pictures")
+
+PICTURE_PARAMS = (
+    ParamSpec("model_curve", False, "overlay the model's mean phase (spinner-lab sweep, from 3 initial phases) on "
+              "phase_vs_d.png"),
+    ParamSpec("model_points", 15, "values of d / lambda of the model's curve", 2, 500),
+)
+"""The ``pictures`` section: what the summary pictures show."""
 
 SUSPENDER_PARAMS = (
     ParamSpec("shaker_fault", True, "suspend while the shaker is in FAULT (resume when cleared)"),
@@ -97,6 +107,7 @@ class PlanConfig:
     steps: tuple[dict[str, Any], ...]
     suspenders: dict[str, Any]
     raw: dict[str, Any]
+    pictures: dict[str, Any] = field(default_factory=dict)
 
     @property
     def sim(self) -> bool:
@@ -134,6 +145,7 @@ def _step(index: int, defaults: dict[str, Any], raw: Any, problems: list[str]) -
     if "displacement_mm" not in merged:
         step["displacement_mm"] = step["gamma_g"] * G_MM_S2 / (2.0 * math.pi * step["frequency_hz"]) ** 2
     step["reset_phase"] = "initial_phase_rad" in merged
+    step["set_delta_omega"] = "delta_omega_rad_s" in merged
     step["label"] = step["label"] or f"step{index + 1}"
     return step
 
@@ -163,6 +175,9 @@ def from_dict(raw: Any) -> PlanConfig:
     suspenders, found = section_values("suspenders", raw.get("suspenders"), SUSPENDER_PARAMS)
     problems += found
     suspenders = {s.name: suspenders.get(s.name, s.default) for s in SUSPENDER_PARAMS}
+    pictures, found = section_values("pictures", raw.get("pictures"), PICTURE_PARAMS)
+    problems += found
+    pictures = {s.name: pictures.get(s.name, s.default) for s in PICTURE_PARAMS}
     raw_steps = raw.get("steps")
     steps: list[dict[str, Any]] = []
     if not isinstance(raw_steps, list) or not raw_steps:
@@ -177,12 +192,14 @@ def from_dict(raw: Any) -> PlanConfig:
         problems += _run_problems(run, steps)
     if problems:
         raise ConfigError(problems)
-    return PlanConfig(name=name, run=run, steps=tuple(steps), suspenders=suspenders, raw=dict(raw))
+    return PlanConfig(name=name, run=run, steps=tuple(steps), suspenders=suspenders, raw=dict(raw),
+                      pictures=pictures)
 
 
 def _place(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:
-    """Each step's ``positions_mm`` (its d_mm along the run's pair axis, about its midpoint), ``d_mm`` and
-    ``d_over_lambda`` (at its frequency); problems where the arms would touch."""
+    """Each step's ``positions_mm`` (its d_mm along the run's pair axis, about its midpoint), ``d_mm``,
+    ``d_over_lambda`` (at its frequency), ``free_speeds_rad_s`` and ``delta_omega_rad_s``; problems where the
+    arms would touch."""
     from spinner_sim.analysis import wavelength_mm
     from spinner_sim.run_section import model_config
 
@@ -193,8 +210,12 @@ def _place(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:
     ux, uy = (x2 - x1) / run_d, (y2 - y1) / run_d
     mx, my = (x1 + x2) / 2, (y1 + y2) / 2
     base = model_params.from_dict(model_config(run.description))
+    w1, w2 = (s["free_speed_rad_s"] for s in run.description["spinners"])
     problems = []
     for i, s in enumerate(steps):
+        if not s["set_delta_omega"]:
+            s["delta_omega_rad_s"] = w2 - w1
+        s["free_speeds_rad_s"] = [w1, w1 + s["delta_omega_rad_s"]]
         d = s["d_mm"] or run_d
         s["d_mm"] = d
         s["positions_mm"] = [(mx - ux * d / 2, my - uy * d / 2), (mx + ux * d / 2, my + uy * d / 2)]

@@ -45,8 +45,8 @@ class PlanDevices:
     readout: StepResultReadout
     sim_reset: SimReset | None = None
     operator: OperatorPrompt | None = None
-    positions_mm: list[tuple[float, float]] | None = None
-    """Where the spinners are now (None: the run's centres)."""
+    positions_mm: tuple[list[tuple[float, float]], list[float]] | None = None
+    """Where the spinners are now and their free speeds (None: the run's)."""
 
 
 def _wait_for_samples(link: RosLink, after_s: float, count: int) -> Generator[Any, Any, PairSamples]:
@@ -204,16 +204,21 @@ def _phase(index: int, step: dict[str, Any], dev: PlanDevices, start: float, int
 
 
 def _place(step: dict[str, Any], dev: PlanDevices) -> Generator[Any, Any, None]:
-    """Put the pair at the step's spacing: the simulated rig moves its spinners, on the rig the operator is asked
-    to move the magnets (nothing when the spacing stays)."""
-    where = [tuple(float(x) for x in p) for p in step["positions_mm"]]
+    """Put the step's pair at its spacing: the simulated rig moves its spinners (and sets their free speeds), on
+    the rig the operator is asked to move the magnets (or change the pair); nothing when both stay."""
+    where = ([tuple(float(x) for x in p) for p in step["positions_mm"]], [float(w) for w in step["free_speeds_rad_s"]])
     if where == dev.positions_mm:
         return
     if dev.sim_reset is not None:
-        dev.link.move_spinners(where)
+        dev.link.set_sim(*where)
     elif dev.operator is not None:
-        centres = ", ".join(f"({x:g}, {y:g})" for x, y in where)
-        yield from bps.mv(dev.operator, f"move the magnets to d = {step['d_mm']:g} mm (centres {centres} mm)")
+        asks = []
+        if where[0] != dev.positions_mm[0]:
+            centres = ", ".join(f"({x:g}, {y:g})" for x, y in where[0])
+            asks.append(f"move the magnets to d = {step['d_mm']:g} mm (centres {centres} mm)")
+        if where[1] != dev.positions_mm[1]:
+            asks.append(f"put in a pair with free speeds {where[1][0]:g}, {where[1][1]:g} rad/s")
+        yield from bps.mv(dev.operator, "; ".join(asks))
     dev.positions_mm = where
 
 
@@ -252,7 +257,7 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
     result, ok, hold_start = outcome
     values = {"index": index, "label": label, "measure": step["measure"], "frequency_hz": step["frequency_hz"],
               "gamma_g": step["gamma_g"], "displacement_mm": step["displacement_mm"], "d_mm": step["d_mm"],
-              "d_over_lambda": step["d_over_lambda"],
+              "d_over_lambda": step["d_over_lambda"], "delta_omega_rad_s": step["delta_omega_rad_s"],
               "initial_phase_rad": step["initial_phase_rad"] if step["reset_phase"] else math.nan,
               "settled": ok, "settle_s": hold_start - start, **result}
     dev.readout.put(values)
@@ -275,7 +280,9 @@ def plan(cfg: PlanConfig, dev: PlanDevices, done_labels: set[str],
 
     link = dev.link
     if dev.positions_mm is None:
-        dev.positions_mm = [tuple(float(x) for x in s["position_mm"]) for s in cfg.run.description["spinners"]]
+        spinners = cfg.run.description["spinners"]
+        dev.positions_mm = ([tuple(float(x) for x in s["position_mm"]) for s in spinners],
+                            [float(s["free_speed_rad_s"]) for s in spinners])
     link.publish_event({"event": "plan_start", "name": cfg.name, "run_time_s": link.now_s()})
     yield from inner()
     link.publish_event({"event": "plan_end", "name": cfg.name, "run_time_s": link.now_s()})

@@ -185,17 +185,21 @@ class RosLink:
         if not resp.success:
             raise ValueError(f"sim/reset refused: {resp.message}")
 
-    def move_spinners(self, positions_mm: list[tuple[float, float]], timeout_s: float = 20.0) -> None:
-        """Put the simulated spinners on new centres (mm; blocking); ValueError with the simulator's reason."""
+    def set_sim(self, positions_mm: list[tuple[float, float]], free_speeds_rad_s: list[float],
+                timeout_s: float = 20.0) -> None:
+        """Put the simulated spinners on new centres (mm) with new free speeds (rad/s at gamma_ref; blocking);
+        ValueError with the simulator's reason."""
         from rclpy.parameter import Parameter
 
-        params = [Parameter(f"positions_{axis}_mm", Parameter.Type.DOUBLE_ARRAY, [float(p[k]) for p in positions_mm])
-                  for k, axis in enumerate("xy")]
-        request = self._clients["sim_parameters"].srv_type.Request(parameters=[p.to_parameter_msg() for p in params])
-        resp = self._call("sim_parameters", request, timeout_s)
+        values = {"positions_x_mm": [float(p[0]) for p in positions_mm],
+                  "positions_y_mm": [float(p[1]) for p in positions_mm],
+                  "free_speeds_rad_s": [float(w) for w in free_speeds_rad_s]}
+        params = [Parameter(k, Parameter.Type.DOUBLE_ARRAY, v).to_parameter_msg() for k, v in values.items()]
+        client = self._clients["sim_parameters"]
+        resp = self._call("sim_parameters", client.srv_type.Request(parameters=params), timeout_s)
         refused = [r.reason for r in resp.results if not r.successful]
         if refused:
-            raise ValueError(f"the simulated rig refused the spacing {positions_mm}: {refused[0]}")
+            raise ValueError(f"the simulated rig refused {values}: {refused[0]}")
 
     def close(self) -> None:
         """Wait until the plan's marks are delivered, stop the executor, shut this process's rclpy context down."""

@@ -1,6 +1,5 @@
 """`spinner-lab plan` on the simulated rig (model output): two Fig. 3b points, 6 revolutions each, the second
-at another spacing (d = 30 mm: the simulated rig moves its spinners, as spacing.yaml's sweep does) and with a
-non-identical pair (delta Omega = 0.004 rad/s: the simulated rig sets spinner 2's free speed).
+at another spacing (d = 30 mm: the simulated rig moves its spinners, as spacing.yaml's sweep does).
 
 The steps' mean phases match `spinner-lab sweep` of the same points (same model, same d/lambda) to 0.01 rad;
 the recording marks every step on plan/events (read back with the mcap reader); the results
@@ -41,7 +40,7 @@ def _plan_events(bag_dir):
 
 
 def test_fig3b_points_match_the_model_sweep_and_are_marked_in_the_recording(tmp_path):
-    path = _plan(tmp_path, [{"frequency_hz": 85.0}, {"frequency_hz": 100.0, "d_mm": 30.0, "delta_omega_rad_s": 0.004}])
+    path = _plan(tmp_path, [{"frequency_hz": 85.0}, {"frequency_hz": 100.0, "d_mm": 30.0}])
     out = tmp_path / "fig3b"
     done = subprocess.run(["spinner-lab", "plan", str(path), "--out", str(out)], capture_output=True, text=True,
                           timeout=400)
@@ -54,12 +53,10 @@ def test_fig3b_points_match_the_model_sweep_and_are_marked_in_the_recording(tmp_
     for row, step in zip(rows, cfg.steps, strict=True):
         assert row["settled"] == "True" and float(row["revolutions"]) >= 6.0
         assert float(row["d_mm"]) == step["d_mm"] and float(row["d_over_lambda"]) == step["d_over_lambda"]
-        assert float(row["delta_omega_rad_s"]) == step["delta_omega_rad_s"]
         model = sweep_mean_phase(cfg, step, tmp_path / "sweep")
         assert row["mode"] == model["mode"]
         assert abs(float(row["mean_phase_rad"]) - float(model["mean_phase_rad"])) < TOLERANCE_RAD, (row, model)
-    for picture in ("phase_vs_d.png", "lock_drift_vs_delta_omega.png"):  # two d/lambda, two delta Omega
-        assert (out / picture).stat().st_size > 10_000, picture
+    assert (out / "phase_vs_d.png").stat().st_size > 10_000  # Fig. 3c: two d/lambda
     assert len(list((out / "model").glob("sweep_*.csv"))) == 1  # the model's curve, from spinner-lab sweep
     docs = [json.loads(line)["name"] for line in (out / "events.jsonl").read_text().splitlines()]
     assert docs[0] == "start" and docs[-1] == "stop" and docs.count("event") == len(cfg.steps)

@@ -1,5 +1,6 @@
 """The plan's suspenders, each tripped: a shaker FAULT suspends the plan until it clears (then the step is
-redone and the plan completes), or stops the plan when it lasts longer than the limit."""
+redone and the plan completes), or stops the plan when it lasts longer than the limit; so does a spinner the
+tracker has LOST (taken out of the camera's view mid-step)."""
 
 import csv
 import json
@@ -110,3 +111,58 @@ def test_a_fault_that_lasts_beyond_the_limit_stops_the_plan(tmp_path):
     assert "spinner-lab plan: stopped: shaker FAULT for more than 3 s" in done.stderr
     assert done.stdout.strip().splitlines()[-1] == str(out)
     assert not (out / "results.csv").exists()
+
+
+def _move_spinner_2(x_mm: float) -> None:
+    """As a hand would: take spinner 2 out of the camera's view (the simulated rig's live positions)."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("test_hand", context=context)
+    try:
+        client = node.create_client(SetParameters, "sim/set_parameters")
+        assert client.wait_for_service(timeout_sec=20.0)
+        request = SetParameters.Request(parameters=[
+            Parameter("positions_x_mm", Parameter.Type.DOUBLE_ARRAY, [-14.0, x_mm]).to_parameter_msg()])
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        future = client.call_async(request)
+        executor.spin_until_future_complete(future, timeout_sec=20.0)
+        assert future.result() is not None and future.result().results[0].successful
+        executor.shutdown(timeout_sec=2.0)
+    finally:
+        node.destroy_node()
+        context.try_shutdown()
+
+
+def test_a_spinner_lost_for_longer_than_the_limit_stops_the_plan(tmp_path):
+    raw = yaml.safe_load((plan_file.plans_dir() / "fig3b.yaml").read_text())
+    raw["steps"] = [{"frequency_hz": 90.0}]
+    raw["run"]["sim"]["output"] = "camera"  # the tracker measures the pair: it loses a spinner it cannot see
+    raw["run"]["real_time_factor"] = 2.0
+    raw["suspenders"].update(abort_after_s=3.0, resume_after_s=1.0)
+    raw["run"]["ros"] = {"domain_id": int(os.environ["ROS_DOMAIN_ID"])}  # the test's hand moves a spinner
+    path = tmp_path / "plan.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "p"
+    proc = subprocess.Popen(["spinner-lab", "plan", str(path), "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not ((out / "events.jsonl").is_file() and (out / "events.jsonl").stat().st_size) \
+                and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)  # the plan has started its first step (the run's start document)
+        assert proc.poll() is None, proc.communicate()[1][-3000:]
+        _move_spinner_2(300.0)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 1, stderr[-3000:]
+    assert "spinner-lab plan: stopped: spinner LOST for more than 3 s" in stderr
+    assert stdout.strip().splitlines()[-1] == str(out)
+    marks = [(m["event"], m.get("reason")) for m in _marks(out / "attempt_1" / "bag")]
+    assert ("suspended", "spinner LOST") in marks and not (out / "results.csv").exists()

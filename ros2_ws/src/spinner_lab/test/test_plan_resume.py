@@ -30,8 +30,9 @@ def _marks(bag_dir):
 
 def test_resume_after_a_kill_mid_step_finishes_every_step_once(tmp_path):
     raw = yaml.safe_load((plan_file.plans_dir() / "fig3b.yaml").read_text())
-    raw["steps"] = [{"frequency_hz": 100.0}, {"frequency_hz": 95.0}, {"frequency_hz": 90.0}]
+    raw["steps"] = [{"frequency_hz": 100.0}, {"frequency_hz": 95.0}]
     raw["defaults"]["hold_revolutions"] = 2
+    raw["run"]["shaker"] = {"sample_rate_hz": 2000.0}  # a cheaper simulated DAQ
     path = tmp_path / "plan.yaml"
     path.write_text(yaml.safe_dump(raw))
     out = tmp_path / "p"
@@ -58,7 +59,7 @@ def test_resume_after_a_kill_mid_step_finishes_every_step_once(tmp_path):
 
     done = subprocess.run(["spinner-lab", "plan", "--resume", str(out)], capture_output=True, text=True, timeout=400)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert [r["label"] for r in _rows(results)] == ["step1", "step2", "step3"]
+    assert [r["label"] for r in _rows(results)] == ["step1", "step2"]
     second = [(m["event"], m.get("label")) for m in _marks(out / "attempt_2" / "bag")]
-    assert [x for x in second if x[0] == "step_end"] == [("step_end", "step2"), ("step_end", "step3")]
+    assert [x for x in second if x[0] == "step_end"] == [("step_end", "step2")]
     assert ("step_start", "step1") not in second

@@ -24,6 +24,7 @@ def _plan(tmp_path, steps):
     raw = yaml.safe_load((plan_file.plans_dir() / "fig3b.yaml").read_text())
     raw["steps"] = steps
     raw["pictures"] = {"model_curve": True, "model_points": 2}
+    raw["run"]["shaker"] = {"sample_rate_hz": 2000.0}  # a cheaper simulated DAQ (the drive is what it holds)
     path = tmp_path / "plan.yaml"
     path.write_text(yaml.safe_dump(raw))
     return path

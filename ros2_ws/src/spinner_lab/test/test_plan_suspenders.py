@@ -23,7 +23,8 @@ def _plan(tmp_path, steps, inject, abort_after_s):
     raw = yaml.safe_load((plan_file.plans_dir() / "fig3b.yaml").read_text())
     raw["steps"] = [{"frequency_hz": f} for f in steps]
     raw["defaults"]["hold_revolutions"] = 2
-    raw["run"]["shaker"] = {"inject": [inject]}  # the simulated DAQ fails once; the drive halts, FAULT latches
+    # the simulated DAQ fails once; the drive halts, FAULT latches (2 kHz: a cheaper simulated DAQ, same faults)
+    raw["run"]["shaker"] = {"inject": [inject], "sample_rate_hz": 2000.0}
     raw["suspenders"]["abort_after_s"] = abort_after_s
     raw["run"]["ros"] = {"domain_id": int(os.environ["ROS_DOMAIN_ID"])}  # the test's operator resets the fault
     path = tmp_path / "plan.yaml"
@@ -142,6 +143,7 @@ def test_a_spinner_lost_for_longer_than_the_limit_stops_the_plan(tmp_path):
     raw["steps"] = [{"frequency_hz": 90.0}]
     raw["run"]["sim"]["output"] = "camera"  # the tracker measures the pair: it loses a spinner it cannot see
     raw["run"]["real_time_factor"] = 2.0
+    raw["run"]["shaker"] = {"sample_rate_hz": 2000.0}
     raw["suspenders"].update(abort_after_s=3.0, resume_after_s=1.0)
     raw["run"]["ros"] = {"domain_id": int(os.environ["ROS_DOMAIN_ID"])}  # the test's hand moves a spinner
     path = tmp_path / "plan.yaml"

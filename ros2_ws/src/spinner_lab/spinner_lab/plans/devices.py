@@ -86,9 +86,11 @@ class Shaker(StandardReadable):
                 await asyncio.sleep(PUMP_PERIOD_S)
         await asyncio.sleep(2 * PUMP_PERIOD_S)  # the state published after the request
         accepted_at = self._link.shaker_states
+        faulted = False  # after a FAULT is reset the shaker is IDLE: the suspenders redo this set
         while True:
             s = self._link.shaker()
-            if not stopping and s is not None and s.state == "IDLE" \
+            faulted = faulted or (s is not None and s.state == "FAULT")
+            if not stopping and not faulted and s is not None and s.state == "IDLE" \
                     and self._link.shaker_states > accepted_at + STALE_STATES:
                 raise RuntimeError(f"the shaker was stopped while going to {value} (shaker/stop from elsewhere: "
                                    "spinner-lab stop, the live view, an operator)")

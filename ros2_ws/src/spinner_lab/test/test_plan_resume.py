@@ -1,4 +1,5 @@
-"""A plan stopped mid-step (SIGTERM) is finished by `--resume DIR`: every step done once, the cut step redone."""
+"""A plan stopped mid-step (SIGTERM) is finished by `--resume DIR`: every step done once, the cut step redone; the
+finished plan's fan picture reads both attempts' recordings."""
 
 import csv
 import json
@@ -30,7 +31,7 @@ def _marks(bag_dir):
 
 def test_resume_after_a_kill_mid_step_finishes_every_step_once(tmp_path):
     raw = yaml.safe_load((plan_file.plans_dir() / "fig3b.yaml").read_text())
-    raw["steps"] = [{"frequency_hz": 100.0}, {"frequency_hz": 95.0}]
+    raw["steps"] = [{"frequency_hz": 100.0}, {"frequency_hz": 100.0}]  # two trials of one point: a fan
     raw["defaults"]["hold_revolutions"] = 2
     raw["run"]["shaker"] = {"sample_rate_hz": 2000.0}  # a cheaper simulated DAQ
     path = tmp_path / "plan.yaml"
@@ -63,3 +64,4 @@ def test_resume_after_a_kill_mid_step_finishes_every_step_once(tmp_path):
     second = [(m["event"], m.get("label")) for m in _marks(out / "attempt_2" / "bag")]
     assert [x for x in second if x[0] == "step_end"] == [("step_end", "step2")]
     assert ("step_start", "step1") not in second
+    assert (out / "bistability_fan.png").stat().st_size > 10_000  # both attempts' recordings read back

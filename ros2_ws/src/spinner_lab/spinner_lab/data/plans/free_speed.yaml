@@ -22,10 +22,9 @@ defaults:
   speed_window_s: 2.0
   speed_tolerance: 0.002
   settle_timeout_s: 120
-steps:                         # up to the shaker's ceiling at 90 Hz, 1.71 g
+steps:                         # clear of the shaker's ceiling at 90 Hz, 1.71 g
   - {label: g1.00, gamma_g: 1.0}
   - {label: g1.15, gamma_g: 1.15}
   - {label: g1.30, gamma_g: 1.3}
   - {label: g1.45, gamma_g: 1.45}
   - {label: g1.60, gamma_g: 1.6}
-  - {label: g1.70, gamma_g: 1.7}

@@ -1,5 +1,5 @@
 # Appendix B: the viscous time scale tau_nu from spin-downs. Each trial drives the pair at 90 Hz, at a
-# different gamma_g each (1.0-1.7 g, under the shaker's ceiling of 1.71 g at 90 Hz), so from a different
+# different gamma_g each (0.9-1.6 g, clear of the shaker's ceiling of 1.71 g at 90 Hz), so from a different
 # initial speed Omega0; waits until the speeds are steady, cuts the drive (the shaker's quick stop, 0.02 s:
 # much faster than tau_nu ~ 0.5 s, unlike a set-point ramp), tracks the decay at 30 fps for decay_s and fits
 # Omega(t) = Omega0 exp(-t/tau_nu) per spinner. The plan directory's calibration.yaml pools tau_nu over the
@@ -25,11 +25,11 @@ defaults:
   settle_timeout_s: 60
   decay_s: 3.0
 steps:
-  - {label: trial1, gamma_g: 1.0}
-  - {label: trial2, gamma_g: 1.1}
-  - {label: trial3, gamma_g: 1.2}
-  - {label: trial4, gamma_g: 1.3}
-  - {label: trial5, gamma_g: 1.4}
-  - {label: trial6, gamma_g: 1.5}
-  - {label: trial7, gamma_g: 1.6}
-  - {label: trial8, gamma_g: 1.7}
+  - {label: trial1, gamma_g: 0.9}
+  - {label: trial2, gamma_g: 1.0}
+  - {label: trial3, gamma_g: 1.1}
+  - {label: trial4, gamma_g: 1.2}
+  - {label: trial5, gamma_g: 1.3}
+  - {label: trial6, gamma_g: 1.4}
+  - {label: trial7, gamma_g: 1.5}
+  - {label: trial8, gamma_g: 1.6}

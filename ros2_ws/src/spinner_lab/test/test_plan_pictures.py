@@ -42,5 +42,6 @@ def test_the_fan_draws_each_trial_from_its_start(tmp_path):
         samples.append(np.column_stack([start + t, w * t, w * t + phi, np.full_like(t, w), np.full_like(t, w)]))
         rows.append(_row(f"trial{k}", t_start_s=str(start + 200.0), settle_s="200.0", t_end_s=str(start + t[-1])))
     arr = np.vstack(samples)
-    path = fan(tmp_path / "bistability_fan.png", rows, PairSamples(arr[:, 0], arr[:, 1:3], arr[:, 3:5]))
+    both = PairSamples(arr[:, 0], arr[:, 1:3], arr[:, 3:5])
+    path = fan(tmp_path / "bistability_fan.png", rows, {"trial0": both, "trial1": both})
     _image(path)

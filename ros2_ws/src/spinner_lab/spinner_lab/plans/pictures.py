@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -18,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from spinner_common.phase import fold_phase
 
 from spinner_lab.plans.step_analysis import PairSamples, one_revolution_mean
 
@@ -77,36 +79,45 @@ def lock_drift(path: Path, rows: Sequence[Mapping[str, Any]]) -> Path:
     return path
 
 
-def pair_samples(bag_dirs: Sequence[Path]) -> PairSamples:
-    """Every /spinners/state of the recordings (mcap reader), in time order."""
+def step_samples(bag_dirs: Sequence[Path]) -> dict[str, PairSamples]:
+    """Each finished step's recording: label -> every /spinners/state of the attempt that finished it (marked
+    ``step_end`` on /plan/events; attempts' clocks may overlap, so each step reads only its own), mcap reader."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    rows = []
+    out: dict[str, PairSamples] = {}
     for bag in bag_dirs:
+        rows, labels = [], []
         for mcap_file in sorted(Path(bag).glob("*.mcap")):
             with open(mcap_file, "rb") as fh:
                 reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-                for *_, msg in reader.iter_decoded_messages(topics=["/spinners/state"]):
-                    if len(msg.spinners) >= 2:
+                for _s, channel, _m, msg in reader.iter_decoded_messages(topics=["/spinners/state", "/plan/events"]):
+                    if channel.topic == "/plan/events":
+                        mark = json.loads(msg.data)
+                        labels += [mark["label"]] if mark.get("event") == "step_end" else []
+                    elif len(msg.spinners) >= 2:
                         a, b = msg.spinners[0], msg.spinners[1]
                         rows.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, a.theta_rad, b.theta_rad,
                                      a.omega_rad_s, b.omega_rad_s))
-    arr = np.array(sorted(rows), dtype=float).reshape(-1, 5)
-    return PairSamples(arr[:, 0], arr[:, 1:3], arr[:, 3:5])
+        arr = np.array(sorted(rows), dtype=float).reshape(-1, 5)
+        samples = PairSamples(arr[:, 0], arr[:, 1:3], arr[:, 3:5])
+        out.update({label: samples for label in labels})
+    return out
 
 
-def fan(path: Path, rows: Sequence[Mapping[str, Any]], samples: PairSamples) -> Path:
-    """Fig. 2d: each step's one-revolution mean phase from its settling start to its hold's end."""
+def fan(path: Path, rows: Sequence[Mapping[str, Any]], samples: Mapping[str, PairSamples]) -> Path:
+    """Fig. 2d: each step's one-revolution mean phase (folded) from its settling start to its hold's end."""
     plt, fig, ax = _axes()
     for r in rows:
+        if r["label"] not in samples:
+            continue
         t0, t1 = _f(r, "t_start_s") - _f(r, "settle_s"), _f(r, "t_end_s")
-        keep = (samples.t_s >= t0) & (samples.t_s <= t1) & np.all(np.isfinite(samples.theta_rad), axis=1)
-        part = PairSamples(samples.t_s[keep], samples.theta_rad[keep], samples.omega_rad_s[keep])
+        s = samples[r["label"]]
+        keep = (s.t_s >= t0) & (s.t_s <= t1) & np.all(np.isfinite(s.theta_rad), axis=1)
+        part = PairSamples(s.t_s[keep], s.theta_rad[keep], s.omega_rad_s[keep])
         if part.t_s.size >= 4:
-            phi = one_revolution_mean(part)
-            ax.plot(part.t_s - t0, np.abs(np.angle(np.exp(1j * phi))), lw=1.0)
-    ax.set(xlabel="time from the step's start (s)", ylabel="one-revolution mean $|\\phi|$ (rad)")
+            ax.plot(part.t_s - t0, fold_phase(one_revolution_mean(part)), lw=1.0)
+    ax.set(xlabel="time from the step's start (s)", ylabel="one-revolution mean phase (rad, folded)")
     for level in (0.0, math.pi / 6, math.pi / 3):
         ax.axhline(level, color="0.85", lw=0.8, zorder=0)
     fig.tight_layout()
@@ -132,5 +143,5 @@ def write_pictures(plan_dir: Path, rows: Sequence[Mapping[str, Any]], bag_dirs: 
     if groups and max(groups.values()) >= 2:
         common = groups.most_common(1)[0][0]
         trials = [r for r in phase if _key(r, "frequency_hz", "gamma_g", "d_mm") == common]
-        out.append(fan(plan_dir / "bistability_fan.png", trials, pair_samples(bag_dirs)))
+        out.append(fan(plan_dir / "bistability_fan.png", trials, step_samples(bag_dirs)))
     return out

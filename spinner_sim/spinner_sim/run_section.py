@@ -5,9 +5,10 @@ Sections owned here: ``spinners`` (a list; each ``design``, ``chirality``, ``pos
 model and rendering assumptions ``gamma_ref_g``, ``free_speed_exponent``, ``tau_nu_s``,
 ``illumination_gradient``, ``jitter_mm``, and ``method_torques``: ``direct`` or ``map``), ``camera``
 (the rendered camera: ``width_px``, ``height_px``, ``px_per_mm``, ``frame_rate_hz``, ``noise_dn``, ``blur_px``,
-``compressed``) and the top-level ``real_time_factor``. Read from the shaker's section:
-``drive.frequency_hz`` and ``drive.gamma_g`` (the simulator's own drive until a shaker/state
-arrives). Every value is checked against the ParamSpecs the node declares
+``compressed``; the realism preset ``realism``, clean or lab, and any of its effect parameters,
+:data:`spinner_sim.realism.EFFECT_PARAMS`) and the top-level ``real_time_factor``. Read from the
+shaker's section: ``drive.frequency_hz`` and ``drive.gamma_g`` (the simulator's own drive until a
+shaker/state arrives). Every value is checked against the ParamSpecs the node declares
 (:mod:`spinner_sim.node_params`), the spacing of the spinners by the model's own check
 (:func:`spinner_sim.params.check_spacing`).
 """
@@ -22,6 +23,7 @@ from spinner_common.params import ConfigError, checked_value, section_values
 
 from .node_params import PARAMS
 from .params import Spinner, check_spacing
+from .realism import EFFECT_PARAMS
 
 SECTIONS = ("spinners", "sim", "camera", "real_time_factor")
 """Top-level keys of a run description this package owns."""
@@ -34,7 +36,8 @@ SIM_KEYS = {"output": "output_mode", "follow_shaker": "follow_shaker", "seed": "
             "free_speed_exponent": "free_speed_exponent", "tau_nu_s": "tau_nu_s",
             "illumination_gradient": "illumination_gradient", "jitter_mm": "jitter_mm",
             "method_torques": "method_torques"}
-CAMERA_KEYS = {k: k for k in ("width_px", "height_px", "px_per_mm", "frame_rate_hz", "noise_dn", "blur_px")}
+CAMERA_KEYS = {k: k for k in ("width_px", "height_px", "px_per_mm", "frame_rate_hz", "noise_dn", "blur_px",
+                               "realism", *(s.name for s in EFFECT_PARAMS))}
 COMPRESSED = ("png", "")
 """``camera.compressed``: also publish a lossless PNG copy of each frame, or not."""
 

@@ -83,3 +83,12 @@ def test_a_spacing_sweep_moves_the_pair_along_its_axis_and_refuses_touching_arms
     with pytest.raises(ConfigError) as err:
         plan_file.from_dict(raw)
     assert len(err.value.problems) == 1 and err.value.problems[0].startswith("steps[0].d_mm = 8:")
+
+
+def test_a_step_above_the_shakers_ceiling_at_its_frequency_is_refused():
+    raw = yaml.safe_load((plans_dir() / "spin_down.yaml").read_text())
+    raw["steps"][2]["gamma_g"] = 1.8  # the ceiling at 90 Hz: 0.85 x the Faraday threshold, 1.71 g
+    with pytest.raises(ConfigError) as err:
+        plan_file.from_dict(raw)
+    (problem,) = err.value.problems
+    assert problem.startswith("steps[2]: gamma_g 1.800 g at 90 Hz") and "above ceiling 1.712 g" in problem

@@ -235,11 +235,21 @@ def _run_problems(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:
         problems.append("run.sim.follow_shaker must be true (the plan drives the simulated rig through the shaker)")
     if len(run.description.get("spinners", [])) != 2:
         problems.append("run.spinners: a plan measures a pair; give exactly two spinners")
-    ceiling = run.shaker_params.get("ceiling_g")
+    from shaker_bridge.node_params import PARAMS as SHAKER_PARAMS
+    from shaker_bridge.safety import DEFAULT_TABLE, FaradayTable, SafetyCeiling
+
+    shaker = {**{p.name: p.default for p in SHAKER_PARAMS}, **run.shaker_params}
+    try:  # the shaker's own ceiling: min(user ceiling, margin x the fluid's Faraday threshold at f)
+        ceiling = SafetyCeiling(FaradayTable.load(shaker["faraday_table_file"] or DEFAULT_TABLE), shaker["ceiling_g"],
+                                shaker["margin"])
+    except (OSError, ValueError):
+        ceiling = None  # the run's own check names the table's problem
     rate_hz = run.sim_params.get("frame_rate_hz", 0.0)
     for i, s in enumerate(steps):
-        if ceiling is not None and s.get("gamma_g", 0.0) > ceiling:
-            problems.append(f"steps[{i}]: gamma_g {s['gamma_g']:.3f} g is above the shaker ceiling {ceiling} g")
+        if ceiling is not None and "gamma_g" in s:
+            ok, reason = ceiling.check_setpoint(s["frequency_hz"], s["gamma_g"])
+            if not ok:
+                problems.append(f"steps[{i}]: gamma_g {s['gamma_g']:.3f} g at {s['frequency_hz']:g} Hz: {reason}")
         if s.get("measure") == "spin_down" and rate_hz < MIN_SPIN_DOWN_FRAME_RATE_HZ:
             problems.append(f"steps[{i}]: a spin_down needs camera.frame_rate_hz >= {MIN_SPIN_DOWN_FRAME_RATE_HZ:g} "
                             f"(tau_nu ~ 0.5 s), the run has {rate_hz:g} Hz")

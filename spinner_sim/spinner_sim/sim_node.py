@@ -108,6 +108,8 @@ class SimNode(Node):
 
     def apply_live(self, changes: dict[str, Any]) -> None:
         """Apply accepted run-time parameter changes (the pacing keeps the present simulated time)."""
+        if {"positions_x_mm", "positions_y_mm", "free_speeds_rad_s"} & set(changes):
+            self.move_spinners(rig_params({**self.v, **changes}))  # ValueError (e.g. arms touching) refuses it
         if "real_time_factor" in changes:
             self.wall_start = time.monotonic() - self.sim_target_s / changes["real_time_factor"]
         self.v.update(changes)
@@ -117,6 +119,14 @@ class SimNode(Node):
             self.renderer = FrameRenderer(self.camera, dataclasses.replace(self.renderer.style,
                                                                            noise_dn=changes["noise_dn"]),
                                           self.realism, self.rig.params)
+
+    def move_spinners(self, params) -> None:
+        """New centres or free speeds (a plan's sweep): the model rebuilt; angles, speeds, drive and time kept."""
+        rig = SimRig(params, self.rig.assumption, self.v["method_torques"])
+        rig.set_drive(self.rig.frequency_hz, self.rig.gamma_g)
+        rig.t_s = self.rig.t_s
+        rig.reset(self.rig.theta_rad, self.rig.omega_rad_s)
+        self.rig = rig
 
     # --- inputs -------------------------------------------------------------------------
     def on_shaker(self, msg: ShakerState) -> None:
@@ -178,8 +188,7 @@ class SimNode(Node):
         budget_end = time.monotonic() + 0.05  # stay responsive: at most 50 ms of work per tick
         while self.sim_target_s + step <= target and time.monotonic() < budget_end:
             t_next = self.sim_target_s + step
-            next_frame_t = self.frame_index * frame_period
-            if next_frame_t <= t_next:
+            while (next_frame_t := self.frame_index * frame_period) <= t_next:  # frames may come faster than steps
                 if not self.pacer.may_publish(time.monotonic()):  # held: the pacing restarts from here
                     self.wall_start = time.monotonic() - self.sim_target_s / self.v["real_time_factor"]
                     return

@@ -29,6 +29,9 @@ from spinner_lab.plans.step_analysis import StepResult, current_phase_rad
 PUMP_PERIOD_S = 0.1
 """Wall seconds between refreshes of the devices' signals from the link."""
 
+STALE_STATES = 5
+"""shaker/state messages after an accepted set point that may still predate it (delivered late)."""
+
 
 @dataclass(frozen=True)
 class DriveSetpoint:
@@ -82,8 +85,15 @@ class Shaker(StandardReadable):
                     raise
                 await asyncio.sleep(PUMP_PERIOD_S)
         await asyncio.sleep(2 * PUMP_PERIOD_S)  # the state published after the request
+        accepted_at = self._link.shaker_states
+        faulted = False  # after a FAULT is reset the shaker is IDLE: the suspenders redo this set
         while True:
             s = self._link.shaker()
+            faulted = faulted or (s is not None and s.state == "FAULT")
+            if not stopping and not faulted and s is not None and s.state == "IDLE" \
+                    and self._link.shaker_states > accepted_at + STALE_STATES:
+                raise RuntimeError(f"the shaker was stopped while going to {value} (shaker/stop from elsewhere: "
+                                   "spinner-lab stop, the live view, an operator)")
             # a FAULT is the suspenders' to handle (the plan waits, then redoes this set); else the timeout ends it
             if s is not None and (s.state == "IDLE" if stopping else (
                     s.state == "HOLDING" and abs(s.frequency_hz - value.frequency_hz) < 1e-6
@@ -106,8 +116,8 @@ class Pair(StandardReadable):
             self.mean_speed_rad_s, self._set_speed = soft_signal_r_and_setter(float, math.nan, units="rad/s")
             self.lost, self._set_lost = soft_signal_r_and_setter(bool, False)
         super().__init__(name=name)
-        self.window_s = 600.0
-        """Run-time seconds of samples the phase signal is computed from."""
+        self.window_s = 120.0
+        """Run-time seconds of samples the phase signal is computed from (a few revolutions: refreshed at 10 Hz)."""
 
     def refresh(self) -> None:
         """Copy the link's latest pair state into the signals (the phase: one-revolution mean, folded)."""
@@ -159,6 +169,12 @@ class OperatorPrompt(StandardReadable):
 
 RESULT_FIELDS = tuple(StepResult.__dataclass_fields__)
 
+CALIBRATION_FIELDS = {**{f"{name}_{k}{unit}": (float, math.nan) for name, unit in (
+    ("tau_nu", "_s"), ("tau_nu", "_err_s"), ("omega0", "_rad_s")) for k in (1, 2)},
+    "decay_samples_1": (int, 0), "decay_samples_2": (int, 0)}
+"""A spin_down step's fit per spinner (tau_nu, its standard error, the speed before the cut, samples fitted);
+NaN / 0 for the other steps."""
+
 
 class StepResultReadout(StandardReadable):
     """The last step's result and settings, read once per step into the plan's primary stream."""
@@ -166,8 +182,11 @@ class StepResultReadout(StandardReadable):
     def __init__(self, name: str = "step") -> None:
         self._setters = {}
         with self.add_children_as_readables():
-            for field, kind in (("index", int), ("label", str), ("frequency_hz", float), ("gamma_g", float),
-                                ("displacement_mm", float), ("initial_phase_rad", float), ("settled", bool),
+            for field, kind in (("index", int), ("label", str), ("measure", str), ("frequency_hz", float),
+                                ("gamma_g", float),
+                                ("displacement_mm", float), ("d_mm", float), ("d_over_lambda", float),
+                                ("delta_omega_rad_s", float),
+                                ("initial_phase_rad", float), ("settled", bool),
                                 ("settle_s", float)):
                 sig, setter = soft_signal_r_and_setter(kind, kind())
                 setattr(self, field, sig)
@@ -177,10 +196,17 @@ class StepResultReadout(StandardReadable):
                 sig, setter = soft_signal_r_and_setter(kind, kind())
                 setattr(self, field, sig)
                 self._setters[field] = setter
+            for field, (kind, default) in CALIBRATION_FIELDS.items():
+                sig, setter = soft_signal_r_and_setter(kind, default)
+                setattr(self, field, sig)
+                self._setters[field] = setter
         super().__init__(name=name)
 
     def put(self, values: dict) -> None:
-        """Set the readout's signals (keys: the settings above and the StepResult fields)."""
+        """Set the readout's signals (keys: the settings above, the StepResult fields and, for a spin_down, the
+        CALIBRATION_FIELDS; those not given are reset)."""
+        for key, (_kind, default) in CALIBRATION_FIELDS.items():
+            self._setters[key](values.get(key, default))
         for key, value in values.items():
             if key in self._setters:
                 self._setters[key](value)

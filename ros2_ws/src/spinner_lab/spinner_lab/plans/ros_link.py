@@ -9,6 +9,7 @@ simulation, the camera's clock on the rig), calls ``shaker/set_drive``, ``shaker
 
 from __future__ import annotations
 
+import itertools
 import json
 import threading
 from collections import deque
@@ -19,8 +20,15 @@ import numpy as np
 
 from spinner_lab.plans.step_analysis import PairSamples
 
+SIM_NODE = "sim"
+"""The simulated rig's node (its parameter service moves the spinners)."""
+
 EVENTS_DEPTH = 1000
 """plan/events kept for late subscribers (a plan's marks: a few per step)."""
+
+PAIR_DEPTH = 1000
+"""spinners/state messages queued for the plan (a simulated rig catching up after a stall sends bursts; a
+spin-down's decay must not be lost in one)."""
 
 BUFFER_SAMPLES = 200_000
 """Pair states kept (a day at 3 fps)."""
@@ -45,9 +53,11 @@ class RosLink:
 
     def __init__(self, node_name: str = "plan") -> None:
         import rclpy
+        from rcl_interfaces.srv import SetParameters
         from rclpy.executors import MultiThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
+        from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
         from std_srvs.srv import Trigger
 
@@ -60,13 +70,18 @@ class RosLink:
         self.node = rclpy.create_node(node_name, context=self._context)
         self._lock = threading.Lock()
         self._shaker: ShakerReading | None = None
+        self.shaker_states = 0
+        """shaker/state messages received so far."""
         self._rows: deque[tuple[float, float, float, float, float]] = deque(maxlen=BUFFER_SAMPLES)
         self._lost = False
         self.interruptions = 0
         """Suspensions cleared so far (the suspenders count them; a step restarts its settling after one)."""
         self._statuses: tuple[int, ...] = ()
         self.node.create_subscription(ShakerState, "shaker/state", self._on_shaker, 10)
-        self.node.create_subscription(SpinnerStateArray, "spinners/state", self._on_pair, 100)
+        self._clock_s: float | None = None
+        self.node.create_subscription(Clock, "/clock", self._on_clock, QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.node.create_subscription(SpinnerStateArray, "spinners/state", self._on_pair, PAIR_DEPTH)
         # transient local: a recorder that discovers the topic late still gets every mark
         events_qos = QoSProfile(depth=EVENTS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -76,6 +91,7 @@ class RosLink:
             "stop": self.node.create_client(Trigger, "shaker/stop"),
             "reset_fault": self.node.create_client(Trigger, "shaker/reset_fault"),
             "sim_reset": self.node.create_client(ResetSim, "sim/reset"),
+            "sim_parameters": self.node.create_client(SetParameters, f"{SIM_NODE}/set_parameters"),
         }
         self._executor = MultiThreadedExecutor(num_threads=2, context=self._context)
         self._executor.add_node(self.node)
@@ -88,6 +104,11 @@ class RosLink:
                                 float(msg.gamma_meas_g), msg.fault)
         with self._lock:
             self._shaker = reading
+            self.shaker_states += 1
+
+    def _on_clock(self, msg) -> None:
+        with self._lock:
+            self._clock_s = msg.clock.sec + msg.clock.nanosec * 1e-9
 
     def _on_pair(self, msg) -> None:
         if len(msg.spinners) < 2:
@@ -116,10 +137,17 @@ class RosLink:
         with self._lock:
             return self._rows[-1][0] if self._rows else None
 
+    def current_s(self) -> float | None:
+        """Run time now: the simulated clock (``/clock``) when there is one and it is ahead of the latest pair
+        state (whose processing may lag behind on a loaded machine), else the latest pair state's time."""
+        with self._lock:
+            latest = self._rows[-1][0] if self._rows else None
+            return max(latest, self._clock_s) if latest is not None and self._clock_s is not None else latest
+
     def samples(self, since_s: float = -np.inf) -> PairSamples:
         """The pair's states at run time >= ``since_s``."""
-        with self._lock:
-            rows = [r for r in self._rows if r[0] >= since_s] if since_s > -np.inf else list(self._rows)
+        with self._lock:  # newest first, as far back as asked: O(samples returned), not O(buffer)
+            rows = list(itertools.takewhile(lambda r: r[0] >= since_s, reversed(self._rows)))[::-1]
         arr = np.asarray(rows, dtype=float).reshape(-1, 5)
         return PairSamples(arr[:, 0], arr[:, 1:3], arr[:, 3:5])
 
@@ -156,6 +184,22 @@ class RosLink:
                                                               omega_rad_s=[], restart_time=False), timeout_s)
         if not resp.success:
             raise ValueError(f"sim/reset refused: {resp.message}")
+
+    def set_sim(self, positions_mm: list[tuple[float, float]], free_speeds_rad_s: list[float],
+                timeout_s: float = 20.0) -> None:
+        """Put the simulated spinners on new centres (mm) with new free speeds (rad/s at gamma_ref; blocking);
+        ValueError with the simulator's reason."""
+        from rclpy.parameter import Parameter
+
+        values = {"positions_x_mm": [float(p[0]) for p in positions_mm],
+                  "positions_y_mm": [float(p[1]) for p in positions_mm],
+                  "free_speeds_rad_s": [float(w) for w in free_speeds_rad_s]}
+        params = [Parameter(k, Parameter.Type.DOUBLE_ARRAY, v).to_parameter_msg() for k, v in values.items()]
+        client = self._clients["sim_parameters"]
+        resp = self._call("sim_parameters", client.srv_type.Request(parameters=params), timeout_s)
+        refused = [r.reason for r in resp.results if not r.successful]
+        if refused:
+            raise ValueError(f"the simulated rig refused {values}: {refused[0]}")
 
     def close(self) -> None:
         """Wait until the plan's marks are delivered, stop the executor, shut this process's rclpy context down."""

@@ -15,6 +15,8 @@ from mcap_ros2.decoder import DecoderFactory
 from spinner_lab import run_config
 from spinner_lab.plans import plan_file
 
+pytestmark = pytest.mark.integration  # a plan's whole graph: node processes over DDS
+
 TAU_NU_S = 0.41
 EXPONENT = 1.5
 TOLERANCE = 0.02

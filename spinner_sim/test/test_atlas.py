@@ -3,6 +3,7 @@
 import csv
 import math
 
+import atlas_reference
 import distributed
 import numpy as np
 import pytest
@@ -13,26 +14,46 @@ from spinner_sim import atlas
 BASE = SimParams()
 
 
-@pytest.mark.slow
+INPUTS = ("d_over_lambda", "d_mm", "delta_omega_rad_s", "phi0_rad", "frequency_hz", "gamma_g")
+
+
+def _same_inputs(a: dict, b: dict) -> bool:
+    """The same run: each input present in both and equal to 1e-12, or absent from both."""
+    return all((k in a) == (k in b) and (k not in a or a[k] == pytest.approx(b[k], rel=1e-12)) for k in INPUTS)
+
+
+def test_the_stored_direct_reference_is_what_the_direct_method_gives_today():
+    """A sample of the stored direct rows (atlas_reference.py), recomputed with the direct sums: same rows."""
+    band, phase = atlas_reference.points()
+    stored = atlas_reference.read_reference()
+    sample_band = {"d_over_lambda": band["d_over_lambda"][:2], "delta_omega_rad_s": band["delta_omega_rad_s"]}
+    sample_phase = {"d_over_lambda": phase["d_over_lambda"][:4], "phi0_rad": phase["phi0_rad"]}
+    fresh = atlas_reference.rows("direct", sample_band, sample_phase)
+    expected = stored[:8] + stored[100:116]  # the band's first 2 d (x 4), the phase sweep's first 4 d (x 4)
+    assert len(fresh) == len(expected) == 24
+    for got, ref in zip(fresh, expected, strict=True):
+        assert _same_inputs(got, ref), (got, ref)
+        assert got["mode"] == ref["mode"]
+        # the same runs repeated agree exactly, but at the paper's rtol 1e-3 a run's last digits depend on the
+        # batch it is integrated in (measured: 2.9e-7 rad in mean phase, 1.1e-7 rad/s in drift rate)
+        if "mean_phase_rad" in ref:
+            assert got["mean_phase_rad"] == pytest.approx(ref["mean_phase_rad"], abs=1e-6)
+        if "drift_rate_rad_s" in ref:
+            assert got["drift_rate_rad_s"] == pytest.approx(ref["drift_rate_rad_s"], abs=1e-5)
+
+
 def test_mapped_atlases_agree_with_the_direct_sums_on_500_random_points():
     """Modes identical for >= 99.5 %; where they agree, mean phases within 1e-3 rad.
 
     100 locking-band runs (20 revolutions) and 400 mean-phase runs (6 revolutions) at random
-    spacings, Delta Omega and phi(0), each computed with the direct sums (solve_ivp) and with maps.
-    (phi(0) = pi/3 exactly, the symmetric anti-phase start, is left out: see atlas.mean_phase_sweep.)
+    spacings, Delta Omega and phi(0) (atlas_reference.points), computed with maps now and compared
+    with the direct sums' stored rows (checked against the direct method by the test above).
     """
-    rng = np.random.default_rng(2024)
-    band = {"d_over_lambda": rng.uniform(5.0, 10.0, 25), "delta_omega_rad_s": rng.uniform(-0.03, 0.03, 4)}
-    phase = {"d_over_lambda": rng.uniform(4.0, 12.0, 100), "phi0_rad": rng.uniform(0.0, math.pi / 3.0, 4)}
-    common = {"workers": 2, "progress": False}
-    rows = {}
-    for method in ("direct", "map"):
-        rows[method] = (atlas.locking_band(BASE, **band, method_torques=method, **common)
-                        + atlas.mean_phase_sweep(BASE, **phase, method_torques=method, **common))
-    direct, mapped = rows["direct"], rows["map"]
+    direct = atlas_reference.read_reference()
+    mapped = atlas_reference.rows("map", *atlas_reference.points())
     assert len(direct) == len(mapped) == 500
-    inputs = ("d_over_lambda", "d_mm", "delta_omega_rad_s", "phi0_rad", "frequency_hz", "gamma_g")
-    assert [[r.get(k) for k in inputs] for r in direct] == [[r.get(k) for k in inputs] for r in mapped]
+    for a, b in zip(direct, mapped, strict=True):
+        assert _same_inputs(a, b), (a, b)
     same = [a["mode"] == b["mode"] for a, b in zip(direct, mapped, strict=True)]
     assert sum(same) >= 0.995 * 500, [(a, b) for a, b, s in zip(direct, mapped, same, strict=True) if not s]
     phases = [(a, b) for a, b, s in zip(direct, mapped, same, strict=True) if s and "mean_phase_rad" in a]

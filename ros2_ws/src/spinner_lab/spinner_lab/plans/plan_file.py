@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
 from typing import Any
@@ -31,8 +31,17 @@ from spinner_lab.run_config import RunConfig
 G_MM_S2 = 9806.65
 """Standard gravity, mm/s^2 (gamma_g is in units of g)."""
 
+MEASURES = ("phase", "free_speed", "spin_down")
+"""What a step measures (``measure``)."""
+
+MIN_SPIN_DOWN_FRAME_RATE_HZ = 30.0
+"""A spin-down (tau_nu ~ 0.5 s) needs frames this often (3 fps sees one frame of it)."""
+
 STEP_PARAMS = (
     ParamSpec("label", "", "a name for the step (in the results table)"),
+    ParamSpec("measure", "phase", "phase: settle the phase, hold, the pair's phase and mode; free_speed: settle "
+              "the speeds, hold, each spinner's mean speed; spin_down: settle the speeds, cut the drive, fit each "
+              "spinner's decay Omega0 exp(-t/tau_nu)", choices=MEASURES),
     ParamSpec("frequency_hz", 90.0, "drive frequency, Hz", 1.0, 1000.0),
     ParamSpec("gamma_g", 1.6, "peak bath acceleration, g (or give displacement_mm)", 0.0, 10.0),
     ParamSpec("displacement_mm", 0.049, "peak bath displacement a = gamma / omega^2, mm (gamma follows f^2)",
@@ -51,10 +60,29 @@ STEP_PARAMS = (
               "new initial phase from the bath); simulation: the reset to initial_phase_rad does that"),
     ParamSpec("rest_timeout_s", 120.0, "longest wait for the pair to stop (run time), s", 1.0, 1e5),
     ParamSpec("operator_prompt", "", "ask the operator this before the step and wait for the answer"),
+    ParamSpec("d_mm", 0.0, "centre spacing of the pair, mm (0: the run's); simulation: the spinners are moved along "
+              "their axis about their midpoint; rig: the plan asks the operator to move the magnets, then continues",
+              0.0, 1000.0),
+    ParamSpec("delta_omega_rad_s", 0.0, "free speed of spinner 2 minus spinner 1's, rad/s at the sim's gamma_ref_g "
+              "(Fig. 6g; spinner 1 keeps the run's; absent: the run's pair); simulation: set on the simulated rig; "
+              "rig: the plan asks the operator to put in such a pair", -10.0, 10.0),
+    ParamSpec("speed_window_s", 1.0, "free_speed, spin_down: the speeds have settled when their means over this "
+              "window differ from the window before's by less than speed_tolerance, s (run time)", 0.01, 1e4),
+    ParamSpec("speed_tolerance", 0.005, "free_speed, spin_down: relative change of the windowed mean speeds "
+              "taken as settled", 1e-6, 1.0),
+    ParamSpec("decay_s", 3.0, "spin_down: run time the decay is tracked after the cut, s (several tau_nu)", 0.1,
+              1e4),
 )
 """Every key a step (or ``defaults``) may hold."""
 
-TOP_LEVEL_KEYS = ("name", "run", "defaults", "steps", "suspenders")
+TOP_LEVEL_KEYS = ("name", "run", "defaults", "steps", "suspenders", "pictures")
+
+PICTURE_PARAMS = (
+    ParamSpec("model_curve", False, "overlay the model's mean phase (spinner-lab sweep, from 3 initial phases) on "
+              "phase_vs_d.png"),
+    ParamSpec("model_points", 15, "values of d / lambda of the model's curve", 2, 500),
+)
+"""The ``pictures`` section: what the summary pictures show."""
 
 SUSPENDER_PARAMS = (
     ParamSpec("shaker_fault", True, "suspend while the shaker is in FAULT (resume when cleared)"),
@@ -79,11 +107,18 @@ class PlanConfig:
     steps: tuple[dict[str, Any], ...]
     suspenders: dict[str, Any]
     raw: dict[str, Any]
+    pictures: dict[str, Any] = field(default_factory=dict)
 
     @property
     def sim(self) -> bool:
         """Whether the plan drives the simulated rig."""
         return self.run.mode == "sim"
+
+    def sim_value(self, name: str) -> Any:
+        """The simulated rig's parameter ``name`` (the run's, else the node's default)."""
+        from spinner_sim.node_params import PARAMS
+
+        return self.run.sim_params.get(name, next(p.default for p in PARAMS if p.name == name))
 
 
 def gamma_from_displacement_g(displacement_mm: float, frequency_hz: float) -> float:
@@ -110,6 +145,7 @@ def _step(index: int, defaults: dict[str, Any], raw: Any, problems: list[str]) -
     if "displacement_mm" not in merged:
         step["displacement_mm"] = step["gamma_g"] * G_MM_S2 / (2.0 * math.pi * step["frequency_hz"]) ** 2
     step["reset_phase"] = "initial_phase_rad" in merged
+    step["set_delta_omega"] = "delta_omega_rad_s" in merged
     step["label"] = step["label"] or f"step{index + 1}"
     return step
 
@@ -139,19 +175,58 @@ def from_dict(raw: Any) -> PlanConfig:
     suspenders, found = section_values("suspenders", raw.get("suspenders"), SUSPENDER_PARAMS)
     problems += found
     suspenders = {s.name: suspenders.get(s.name, s.default) for s in SUSPENDER_PARAMS}
+    pictures, found = section_values("pictures", raw.get("pictures"), PICTURE_PARAMS)
+    problems += found
+    pictures = {s.name: pictures.get(s.name, s.default) for s in PICTURE_PARAMS}
     raw_steps = raw.get("steps")
     steps: list[dict[str, Any]] = []
     if not isinstance(raw_steps, list) or not raw_steps:
         problems.append("steps: missing or empty (a list of step mappings)")
     else:
         steps = [_step(i, defaults, s, problems) for i, s in enumerate(raw_steps)]
+    if run is not None and len(run.description.get("spinners", [])) == 2:
+        problems += _place(run, steps)
     labels = [s["label"] for s in steps]
     problems += [f"steps: label {lab!r} is used twice" for lab in sorted({x for x in labels if labels.count(x) > 1})]
     if run is not None:
         problems += _run_problems(run, steps)
     if problems:
         raise ConfigError(problems)
-    return PlanConfig(name=name, run=run, steps=tuple(steps), suspenders=suspenders, raw=dict(raw))
+    return PlanConfig(name=name, run=run, steps=tuple(steps), suspenders=suspenders, raw=dict(raw),
+                      pictures=pictures)
+
+
+def _place(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:
+    """Each step's ``positions_mm`` (its d_mm along the run's pair axis, about its midpoint), ``d_mm``,
+    ``d_over_lambda`` (at its frequency), ``free_speeds_rad_s`` and ``delta_omega_rad_s``; problems where the
+    arms would touch."""
+    from spinner_sim.analysis import wavelength_mm
+    from spinner_sim.run_section import model_config
+
+    from spinner_sim import params as model_params
+
+    (x1, y1), (x2, y2) = (s["position_mm"] for s in run.description["spinners"])
+    run_d = math.hypot(x2 - x1, y2 - y1)
+    ux, uy = (x2 - x1) / run_d, (y2 - y1) / run_d
+    mx, my = (x1 + x2) / 2, (y1 + y2) / 2
+    base = model_params.from_dict(model_config(run.description))
+    w1, w2 = (s["free_speed_rad_s"] for s in run.description["spinners"])
+    problems = []
+    for i, s in enumerate(steps):
+        if not s["set_delta_omega"]:
+            s["delta_omega_rad_s"] = w2 - w1
+        s["free_speeds_rad_s"] = [w1, w1 + s["delta_omega_rad_s"]]
+        d = s["d_mm"] or run_d
+        s["d_mm"] = d
+        s["positions_mm"] = [(mx - ux * d / 2, my - uy * d / 2), (mx + ux * d / 2, my + uy * d / 2)]
+        try:
+            model_params.check_spacing([model_params.Spinner(position_mm=p, design=sp["design"])
+                                        for p, sp in zip(s["positions_mm"], run.description["spinners"], strict=True)])
+        except ValueError as exc:
+            problems.append(f"steps[{i}].d_mm = {d:g}: {exc}")
+        drive = model_params.Drive(frequency_hz=s["frequency_hz"], gamma_g=max(s.get("gamma_g", 1.0), 1e-6))
+        s["d_over_lambda"] = d / wavelength_mm(base.replace(drive=drive))
+    return problems
 
 
 def _run_problems(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:
@@ -160,10 +235,24 @@ def _run_problems(run: RunConfig, steps: list[dict[str, Any]]) -> list[str]:
         problems.append("run.sim.follow_shaker must be true (the plan drives the simulated rig through the shaker)")
     if len(run.description.get("spinners", [])) != 2:
         problems.append("run.spinners: a plan measures a pair; give exactly two spinners")
-    ceiling = run.shaker_params.get("ceiling_g")
+    from shaker_bridge.node_params import PARAMS as SHAKER_PARAMS
+    from shaker_bridge.safety import DEFAULT_TABLE, FaradayTable, SafetyCeiling
+
+    shaker = {**{p.name: p.default for p in SHAKER_PARAMS}, **run.shaker_params}
+    try:  # the shaker's own ceiling: min(user ceiling, margin x the fluid's Faraday threshold at f)
+        ceiling = SafetyCeiling(FaradayTable.load(shaker["faraday_table_file"] or DEFAULT_TABLE), shaker["ceiling_g"],
+                                shaker["margin"])
+    except (OSError, ValueError):
+        ceiling = None  # the run's own check names the table's problem
+    rate_hz = run.sim_params.get("frame_rate_hz", 0.0)
     for i, s in enumerate(steps):
-        if ceiling is not None and s.get("gamma_g", 0.0) > ceiling:
-            problems.append(f"steps[{i}]: gamma_g {s['gamma_g']:.3f} g is above the shaker ceiling {ceiling} g")
+        if ceiling is not None and "gamma_g" in s:
+            ok, reason = ceiling.check_setpoint(s["frequency_hz"], s["gamma_g"])
+            if not ok:
+                problems.append(f"steps[{i}]: gamma_g {s['gamma_g']:.3f} g at {s['frequency_hz']:g} Hz: {reason}")
+        if s.get("measure") == "spin_down" and rate_hz < MIN_SPIN_DOWN_FRAME_RATE_HZ:
+            problems.append(f"steps[{i}]: a spin_down needs camera.frame_rate_hz >= {MIN_SPIN_DOWN_FRAME_RATE_HZ:g} "
+                            f"(tau_nu ~ 0.5 s), the run has {rate_hz:g} Hz")
     return problems
 
 
@@ -178,4 +267,8 @@ def load(path: Path) -> PlanConfig:
         raise ValueError(f"cannot read plan {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise ValueError(f"plan {path} is not valid YAML: {exc}") from None
+    run = raw.get("run") if isinstance(raw, Mapping) else None
+    if isinstance(run, Mapping) and isinstance(run.get("rig"), str) and run["rig"]:
+        # relative to the plan file; absolute in the stored plan.yaml (resume, calibration)
+        raw["run"] = {**run, "rig": str((path.parent / run["rig"]).resolve())}
     return from_dict(raw or {})

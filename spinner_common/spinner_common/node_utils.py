@@ -158,7 +158,10 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
 
     rclpy's own signal handler is disabled so that a signal never invalidates the
     context in the middle of a callback; both signals raise KeyboardInterrupt in the
-    spinning thread instead. A ValueError from the factory (bad parameters) is
+    spinning thread instead, between two spin slices: a signal that arrives while
+    callbacks run waits for them (at most one slice, 0.1 s, plus the callbacks), so
+    that no callback is cut in half (a simulated frame's ground truth published and its
+    image not). A ValueError from the factory (bad parameters) is
     logged as a configuration error and gives exit code 2.
 
     Started by a run's supervisor (:mod:`spinner_common.lifeline`), the node also ends
@@ -174,11 +177,18 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
 
     supervisor = die_with_supervisor()
 
-    def _interrupt(_signum, _frame) -> None:
+    spinning = False
+    pending: list[int] = []
+
+    def _interrupt(signum, _frame) -> None:
         arm_orphan_deadline(supervisor)  # the parent-death signal: the clean stop gets its deadline now
+        if spinning:
+            pending.append(signum)  # raised once the slice's callbacks are done
+            return
         raise KeyboardInterrupt
 
-    signal.signal(signal.SIGTERM, _interrupt)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _interrupt)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = factory()
@@ -193,7 +203,11 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         # spin in short slices: a signal is only handled when Python regains control, and with
         # use_sim_time a stopped clock would otherwise leave the executor waiting forever
         while rclpy.ok():
+            spinning = True
             rclpy.spin_once(node, timeout_sec=0.1)
+            spinning = False
+            if pending:
+                raise KeyboardInterrupt
             if supervisor_gone(supervisor):
                 rclpy.logging.get_logger(logger_name).error(f"supervisor (pid {supervisor}) is gone: shutting down")
                 break

@@ -31,6 +31,24 @@ def _floats(text: str, name: str) -> list[float]:
     if not all(math.isfinite(v) for v in values):
         raise CliError(f"{name} must hold finite numbers, got {text!r}")
     return values
+def _place_pair(args: argparse.Namespace, spinners: list[dict]) -> None:
+    """Apply ``--d-mm`` (a pair placed symmetrically on x, mm) and ``--theta0`` (rad, one per spinner)."""
+    n = len(spinners)
+    if args.d_mm is not None:
+        if n != 2:
+            raise CliError(f"--d-mm places a pair, but the configuration has {n} spinners")
+        if not (math.isfinite(args.d_mm) and args.d_mm > 0.0):
+            raise CliError(f"--d-mm must be > 0, got {args.d_mm!r}")
+        spinners[0]["position_mm"] = [-args.d_mm / 2.0, 0.0]
+        spinners[1]["position_mm"] = [args.d_mm / 2.0, 0.0]
+    if args.theta0 is not None:
+        theta0 = _floats(args.theta0, "--theta0")
+        if len(theta0) != n:
+            raise CliError(f"--theta0 needs {n} values (one per spinner), got {len(theta0)}")
+        for spinner, value in zip(spinners, theta0, strict=True):
+            spinner["theta0_rad"] = value
+
+
 
 
 def _add_config_options(parser: argparse.ArgumentParser) -> None:
@@ -137,19 +155,7 @@ class SimulateVerb(Verb):
                 section[key] = getattr(args, opt)
         spinners = data["spinners"]
         n = len(spinners)
-        if args.d_mm is not None:
-            if n != 2:
-                raise CliError(f"--d-mm places a pair, but the configuration has {n} spinners")
-            if not (math.isfinite(args.d_mm) and args.d_mm > 0.0):
-                raise CliError(f"--d-mm must be > 0, got {args.d_mm!r}")
-            spinners[0]["position_mm"] = [-args.d_mm / 2.0, 0.0]
-            spinners[1]["position_mm"] = [args.d_mm / 2.0, 0.0]
-        if args.theta0 is not None:
-            theta0 = _floats(args.theta0, "--theta0")
-            if len(theta0) != n:
-                raise CliError(f"--theta0 needs {n} values (one per spinner), got {len(theta0)}")
-            for s, v in zip(spinners, theta0, strict=True):
-                s["theta0_rad"] = v
+        _place_pair(args, spinners)
         for opt, key in (("free_speed", "free_speed_rad_s"), ("omega0", "omega0_rad_s")):
             text = getattr(args, opt)
             if text is not None:
@@ -366,21 +372,7 @@ class WavefieldVerb(Verb):
         for opt, key in (("f_hz", "frequency_hz"), ("gamma_g", "gamma_g")):
             if getattr(args, opt) is not None:
                 drive[key] = getattr(args, opt)
-        spinners = data["spinners"]
-        n = len(spinners)
-        if args.d_mm is not None:
-            if n != 2:
-                raise CliError(f"--d-mm places a pair, but the configuration has {n} spinners")
-            if not (math.isfinite(args.d_mm) and args.d_mm > 0.0):
-                raise CliError(f"--d-mm must be > 0, got {args.d_mm!r}")
-            spinners[0]["position_mm"] = [-args.d_mm / 2.0, 0.0]
-            spinners[1]["position_mm"] = [args.d_mm / 2.0, 0.0]
-        if args.theta0 is not None:
-            theta0 = _floats(args.theta0, "--theta0")
-            if len(theta0) != n:
-                raise CliError(f"--theta0 needs {n} values (one per spinner), got {len(theta0)}")
-            for sp, v in zip(spinners, theta0, strict=True):
-                sp["theta0_rad"] = v
+        _place_pair(args, data["spinners"])
         params = _params(data)
         if not (math.isfinite(args.step_mm) and args.step_mm > 0.0):
             raise CliError(f"--step-mm must be > 0, got {args.step_mm!r}")

@@ -2,7 +2,8 @@
 
 Started with the parameters a hardware run gives it, the shaker does not drive
 before the first heartbeat, ramps up with them, and has its drive at zero (fault
-``heartbeat_lost``) within 0.5 s of the last one.
+``heartbeat_lost``) within the run's heartbeat timeout (1.0 s on the rig) plus 0.2 s
+(the abort taper and a DAQ block) of the last one.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from rosproc import start_node, stop
 from spinner_common.node_utils import stamp_to_ns
 from spinner_lab.graph_watch import HEARTBEAT_PERIOD_S
 from spinner_lab.run_config import RunConfig
-from spinner_lab.run_nodes import supervised_parameters
+from spinner_lab.run_nodes import HEARTBEAT_TIMEOUT_S, supervised_parameters
 from std_msgs.msg import Empty
 
 from spinner_interfaces.msg import ShakerState
@@ -23,7 +24,7 @@ from spinner_interfaces.msg import ShakerState
 pytestmark = pytest.mark.integration
 
 
-def test_a_shaker_without_its_heartbeat_is_at_zero_drive_within_half_a_second():
+def test_a_shaker_without_its_heartbeat_is_at_zero_drive_within_the_timeout_and_0p2_s():
     supervised = supervised_parameters("shaker", RunConfig(mode="hardware"))
     params = [f"{k}:={str(v).lower() if isinstance(v, bool) else v}" for k, v in supervised.items()]
     probe = Probe("chaos_supervisor")
@@ -52,5 +53,6 @@ def test_a_shaker_without_its_heartbeat_is_at_zero_drive_within_half_a_second():
     fault = next(m for m in after if m.state == ShakerState.STATE_FAULT)
     zero = next(m for m in after if m.state == ShakerState.STATE_FAULT and m.drive_amplitude == 0.0)
     assert fault.fault == "heartbeat_lost"
-    assert (stamp_to_ns(zero.header.stamp) - last_beat_ns) / 1e9 <= 0.5
+    assert supervised["heartbeat_timeout_s"] == HEARTBEAT_TIMEOUT_S
+    assert (stamp_to_ns(zero.header.stamp) - last_beat_ns) / 1e9 <= HEARTBEAT_TIMEOUT_S + 0.2
     assert all(m.drive_amplitude == 0.0 for m in after[after.index(zero):])

@@ -120,7 +120,13 @@ def fit_harmonics(
         raise ValueError(f"window of {n} samples too short for {a.shape[1]} fit terms")
     # Normal equations: the basis is close to orthogonal over whole cycles, so this is well
     # conditioned, and far cheaper than an SVD-based lstsq at 20 updates per second.
-    coef = np.linalg.solve(a.T @ a, a.T @ x.T)
+    # A window whose drive phase does not advance (no drive yet) makes them singular: it has no
+    # harmonics to fit, only its DC level (column 0).
+    try:
+        coef = np.linalg.solve(a.T @ a, a.T @ x.T)
+    except np.linalg.LinAlgError:
+        coef = np.zeros((a.shape[1], x.shape[0]))
+        coef[0] = x.mean(axis=1)
     resid = x.T - a @ coef
     dof = n - a.shape[1]
     tail = n if peak_tail is None else max(1, min(n, peak_tail))

@@ -30,6 +30,7 @@ import math
 import os
 import queue
 import threading
+import traceback
 from array import array
 from pathlib import Path
 
@@ -62,6 +63,9 @@ from .injection import parse_injection
 from .node_params import BACKEND, node_param_specs
 from .safety import DEFAULT_TABLE
 from .states import ShakerState
+
+EXIT_LOOP_FAILED = 3
+"""Exit code of a shaker node whose drive loop failed (the drive was cut first)."""
 
 OUTBOX_UPDATES = 200
 """Hardware: updates waiting to be published at most (10 s of 0.05 s blocks); beyond, they are counted, dropped."""
@@ -290,15 +294,33 @@ class ShakerNode(Node):
 
     def _hardware_loop(self) -> None:
         """Step the DAQ as fast as its sample clock delivers blocks; another thread publishes, so that a slow
-        DDS write never delays the next drive block (an underflow would halt the output)."""
-        while not self._stop.is_set():
+        DDS write never delays the next drive block (an underflow would halt the output).
+
+        Any error in the loop is a fault of the node itself: the drive is cut (taper, then the DAQ
+        released, which idles its output at 0 V) and the process ends with :data:`EXIT_LOOP_FAILED`, so
+        that its run stops and names it, rather than a node that lives on without a drive loop."""
+        try:
+            while not self._stop.is_set():
+                with self._lock:
+                    rec = self.controller.step()
+                    blk = self.controller.last_block
+                try:
+                    self._outbox.put_nowait((rec, blk))
+                except queue.Full:
+                    self.unpublished += 1
+        except Exception:  # whatever it is, the drive must not be left running
+            self.get_logger().fatal(f"the drive loop failed; cutting the drive:\n{traceback.format_exc()}")
+            self._stop.set()
             with self._lock:
-                rec = self.controller.step()
-                blk = self.controller.last_block
-            try:
-                self._outbox.put_nowait((rec, blk))
-            except queue.Full:
-                self.unpublished += 1
+                try:
+                    self.controller.abort("drive loop failed")
+                    for _ in range(2 + self.backend.latency_blocks):
+                        self.controller.step()
+                except Exception:  # the taper failed too: releasing the DAQ zeroes it
+                    pass
+                finally:
+                    self.backend.close()
+            os._exit(EXIT_LOOP_FAILED)
 
     def _publish_loop(self) -> None:
         while not self._stop.is_set():

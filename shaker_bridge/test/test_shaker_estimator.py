@@ -72,3 +72,13 @@ def test_calibration_scales_and_signs_and_rejects_bad_values():
         SensorCalibration((0.0, 0.1))
     with pytest.raises(ValueError, match="sign"):
         SensorCalibration((0.1, 0.1), (1, 0))
+
+
+def test_a_window_without_drive_is_fitted_not_refused():
+    """Before the first set point the drive phase does not advance: the normal equations are singular,
+    the fit still answers (zero harmonics, the DC level), so the drive loop never dies on it."""
+    n = 500
+    rng = np.random.default_rng(3)
+    samples = 0.01 + 0.001 * rng.standard_normal((2, n))
+    fits = fit_harmonics(samples, np.zeros(n))
+    assert len(fits) == 2 and all(f.gamma_g < 1e-9 and f.dc_g == pytest.approx(0.01, abs=1e-3) for f in fits)

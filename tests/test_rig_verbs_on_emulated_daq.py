@@ -230,9 +230,9 @@ def test_spinner_lab_stop_zeroes_the_emulated_daq_output_within_0p2_s(tmp_path):
     """A holding shaker node on the emulated DAQ (wall-clock sample clock); ``spinner-lab stop`` from another
     process; the DAQ's output samples show the drive at zero within 0.2 s of the node having the request.
 
-    The node runs with SCHED_RR and 5 queued blocks of 0.02 s (0.1 s of margin against underflow on this
+    The node runs with SCHED_RR and 7 queued blocks of 0.02 s (0.14 s of margin against underflow on this
     saturated shared machine):
-    at most (5 + 1) x 0.02 + 0.02 s (operator_stop_s) = 0.14 s from the request to zero drive.
+    at most (7 + 1) x 0.02 + 0.02 s (operator_stop_s) = 0.18 s from the request to zero drive.
     """
     env = emulator_env(tmp_path / "daq.yaml", {"clock": "realtime", "seed": 0, "output_log": str(tmp_path / "ao")})
     cert = list(SimBackend(seed=0).true_sensitivity_v_per_g)
@@ -241,7 +241,7 @@ def test_spinner_lab_stop_zeroes_the_emulated_daq_output_within_0p2_s(tmp_path):
     node = subprocess.Popen(  # in a session of its own, as a run starts it (its nice value then counts)
         [str(find_executable("shaker_bridge", "shaker_node")), "--ros-args", "-p", "backend:=nidaqmx",
          "-p", f"calibration_v_per_g:={cert}", "-p", f"drive_map_file:={DEFAULT_SIM_MAP}", "-p", "autostart:=true",
-         "-p", "gamma_g:=0.5", "-p", "ramp_g_s:=2.0", "-p", "block_s:=0.02", "-p", "latency_blocks:=5",
+         "-p", "gamma_g:=0.5", "-p", "ramp_g_s:=2.0", "-p", "block_s:=0.02", "-p", "latency_blocks:=7",
          "-p", "realtime_priority:=10"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, **env}, start_new_session=True)
     try:
@@ -266,5 +266,5 @@ def test_spinner_lab_stop_zeroes_the_emulated_daq_output_within_0p2_s(tmp_path):
     zero = t[np.flatnonzero(np.abs(v) > 1e-6)[-1]]
     print(f"stop: drive at zero {1000 * (zero - heard):.0f} ms after the shaker node had the request, "
           f"{1000 * (zero - sent):.0f} ms after 'spinner-lab stop' sent it, {1000 * (zero - launched):.0f} ms after "
-          f"the command was launched (load {os.getloadavg()[0]:.1f}; 0.02 s blocks, 5 queued)")
+          f"the command was launched (load {os.getloadavg()[0]:.1f}; 0.02 s blocks, 7 queued)")
     assert zero - heard <= 0.2  # what the shaker does with a stop; DDS delivery and Python start-up come on top

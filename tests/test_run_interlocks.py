@@ -26,8 +26,10 @@ def _tripped(tmp_path, name: str, **extra) -> dict:
     assert run.returncode == EXIT_INTERLOCK, err[-3000:]
     trip = yaml.safe_load((session / "interlock.yaml").read_text())["interlock"]
     assert trip["name"] == name and f"INTERLOCK {name}" in err
-    # the drive seen at zero before the nodes were stopped, or a trip before the shaker was even up
-    assert trip["drive_seen_at_zero"] is True or "not available" in trip["shaker_stop"], trip
+    # the drive seen at zero before the nodes were stopped, or a trip before the shaker was even up (its
+    # service not there yet, or not answering yet, within the first second of the run)
+    assert trip["drive_seen_at_zero"] is True or "not available" in trip["shaker_stop"] or (
+        "did not answer" in trip["shaker_stop"] and trip["t_s"] < 1.0), trip
     return trip
 
 

@@ -2,15 +2,13 @@
 finished plan's fan picture reads both attempts' recordings."""
 
 import csv
-import json
 import signal
 import subprocess
 import time
 
 import pytest
 import yaml
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
+from plan_marks import read_marks
 from spinner_lab.plans import plan_file
 
 pytestmark = pytest.mark.integration  # a plan's whole graph: node processes over DDS
@@ -22,14 +20,6 @@ def _rows(path):
     with open(path, newline="") as fh:
         return list(csv.DictReader(fh))
 
-
-def _marks(bag_dir):
-    out = []
-    for mcap_file in sorted(bag_dir.glob("*.mcap")):
-        with open(mcap_file, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            out += [json.loads(m.data) for *_, m in reader.iter_decoded_messages(topics=["/plan/events"])]
-    return out
 
 
 def test_resume_after_a_kill_mid_step_finishes_every_step_once(tmp_path):
@@ -58,13 +48,13 @@ def test_resume_after_a_kill_mid_step_finishes_every_step_once(tmp_path):
     assert proc.returncode == 1, stderr[-2000:]
     assert "stopped by SIGTERM" in stderr and stdout.strip().splitlines()[-1] == str(out)
     assert [r["label"] for r in _rows(results)] == ["step1"]  # cut in the middle of step2
-    first = [(m["event"], m.get("label")) for m in _marks(out / "attempt_1" / "bag")]
+    first = [(m["event"], m.get("label")) for m in read_marks(out / "attempt_1" / "bag")]
     assert ("step_start", "step2") in first and ("step_end", "step2") not in first
 
     done = subprocess.run(["spinner-lab", "plan", "--resume", str(out)], capture_output=True, text=True, timeout=400)
     assert done.returncode == 0, done.stderr[-2000:]
     assert [r["label"] for r in _rows(results)] == ["step1", "step2"]
-    second = [(m["event"], m.get("label")) for m in _marks(out / "attempt_2" / "bag")]
+    second = [(m["event"], m.get("label")) for m in read_marks(out / "attempt_2" / "bag")]
     assert [x for x in second if x[0] == "step_end"] == [("step_end", "step2")]
     assert ("step_start", "step1") not in second
     assert (out / "bistability_fan.png").stat().st_size > 10_000  # both attempts' recordings read back

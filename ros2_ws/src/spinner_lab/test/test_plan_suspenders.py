@@ -3,7 +3,6 @@ redone and the plan completes), or stops the plan when it lasts longer than the 
 tracker has LOST (taken out of the camera's view mid-step)."""
 
 import csv
-import json
 import os
 import subprocess
 import threading
@@ -12,8 +11,7 @@ import time
 import pytest
 import rclpy
 import yaml
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
+from plan_marks import read_marks
 from spinner_lab.plans import plan_file
 from std_srvs.srv import Trigger
 
@@ -34,14 +32,6 @@ def _plan(tmp_path, steps, inject, abort_after_s):
     path.write_text(yaml.safe_dump(raw))
     return path
 
-
-def _marks(bag_dir):
-    out = []
-    for mcap_file in sorted(bag_dir.glob("*.mcap")):
-        with open(mcap_file, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            out += [json.loads(m.data) for *_, m in reader.iter_decoded_messages(topics=["/plan/events"])]
-    return out
 
 
 class Operator:
@@ -93,13 +83,13 @@ def test_a_shaker_fault_suspends_the_plan_until_cleared_then_the_step_is_redone(
     assert operator.resets >= 1
     with open(out / "results.csv", newline="") as fh:
         assert [r["label"] for r in csv.DictReader(fh)] == ["step1", "step2"]
-    marks = [(m["event"], m.get("reason", m.get("label"))) for m in _marks(out / "attempt_1" / "bag")]
+    marks = [(m["event"], m.get("reason", m.get("label"))) for m in read_marks(out / "attempt_1" / "bag")]
     assert ("suspended", "shaker FAULT") in marks and ("cleared", "shaker FAULT") in marks
     cut = marks.index(("suspended", "shaker FAULT"))
     suspended_in = [m for m in marks[:cut] if m[0] == "step_start"][-1][1]
     after = marks[marks.index(("cleared", "shaker FAULT")):]
     assert after.index(("step_restart", suspended_in)) < after.index(("step_end", suspended_in))
-    cleared_s = next(m["run_time_s"] for m in _marks(out / "attempt_1" / "bag") if m["event"] == "cleared")
+    cleared_s = next(m["run_time_s"] for m in read_marks(out / "attempt_1" / "bag") if m["event"] == "cleared")
     with open(out / "results.csv", newline="") as fh:
         row = next(r for r in csv.DictReader(fh) if r["label"] == suspended_in)
     assert float(row["t_start_s"]) > cleared_s  # the step's result is measured after the fault cleared
@@ -169,5 +159,5 @@ def test_a_spinner_lost_for_longer_than_the_limit_stops_the_plan(tmp_path):
     assert proc.returncode == 1, stderr[-3000:]
     assert "spinner-lab plan: stopped: spinner LOST for more than 3 s" in stderr
     assert stdout.strip().splitlines()[-1] == str(out)
-    marks = [(m["event"], m.get("reason")) for m in _marks(out / "attempt_1" / "bag")]
+    marks = [(m["event"], m.get("reason")) for m in read_marks(out / "attempt_1" / "bag")]
     assert ("suspended", "spinner LOST") in marks and not (out / "results.csv").exists()

@@ -21,7 +21,11 @@ Timing: a simulated plant (``paced_by_node_clock``, e.g. ``sim``) is stepped by 
 on the node clock, so with ``use_sim_time`` it runs on the simulated clock, as fast as
 that goes. A hardware backend is stepped by its own thread, paced by the DAQ's sample clock; if the
 process dies, the DAQ halts on underflow (no regeneration) and the output idles at
-zero volts. All control logic is in :mod:`shaker_bridge.controller`.
+zero volts. On hardware the loop thread owns the controller: it holds it while the DAQ delivers a block,
+so the services' commands wait in an inbox that the loop takes between two blocks (a lock taken from
+the executor would lose to the loop, which takes it again at once: a heartbeat starved that way for a
+second on a loaded machine and faulted a healthy run). A heartbeat takes nothing (one time stamp). All
+control logic is in :mod:`shaker_bridge.controller`.
 """
 
 from __future__ import annotations
@@ -32,6 +36,8 @@ import queue
 import threading
 import traceback
 from array import array
+from collections.abc import Callable
+from concurrent.futures import Future
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +72,9 @@ from .states import ShakerState
 
 EXIT_LOOP_FAILED = 3
 """Exit code of a shaker node whose drive loop failed (the drive was cut first)."""
+
+COMMAND_TIMEOUT_S = 2.0
+"""Hardware: wall seconds a service waits for the drive loop to take its command (normally within one block)."""
 
 OUTBOX_UPDATES = 200
 """Hardware: updates waiting to be published at most (10 s of 0.05 s blocks); beyond, they are counted, dropped."""
@@ -130,6 +139,7 @@ class ShakerNode(Node):
             if not (ok and self.controller.config.drive_map.covers(v["frequency_hz"])):
                 raise ValueError(f"start-up set point refused: {reason if not ok else 'outside the drive map'}")
         self._lock = threading.Lock()
+        self._inbox: queue.SimpleQueue[tuple[Callable[[], object], Future]] = queue.SimpleQueue()
         self._accel: list[np.ndarray] = []
         self._drive: list[np.ndarray] = []
         self._accel_start: tuple[int, Header] | None = None
@@ -191,27 +201,61 @@ class ShakerNode(Node):
                                    "starved and underflow on a busy machine")
 
     # --- commands --------------------------------------------------------------------------
+    def _command(self, fn: Callable[[], object]) -> object:
+        """Run ``fn`` on the controller between two control updates and return its result: the drive loop takes
+        it from the inbox on hardware (RuntimeError if it does not within :data:`COMMAND_TIMEOUT_S`), under the
+        lock otherwise."""
+        if self.backend.paced_by_node_clock:
+            with self._lock:
+                return fn()
+        future: Future = Future()
+        self._inbox.put((fn, future))
+        try:
+            return future.result(timeout=COMMAND_TIMEOUT_S)
+        except TimeoutError:
+            future.cancel()
+            raise RuntimeError(f"the drive loop did not take the command within {COMMAND_TIMEOUT_S:g} s") from None
+
+    def _take_commands(self) -> None:
+        """Drive loop, lock held: run the commands waiting in the inbox."""
+        while True:
+            try:
+                fn, future = self._inbox.get_nowait()
+            except queue.Empty:
+                return
+            if future.set_running_or_notify_cancel():
+                try:
+                    future.set_result(fn())
+                except Exception as exc:  # the caller gets it
+                    future.set_exception(exc)
+
     def on_heartbeat(self, _msg: Empty) -> None:
         """A supervisor's heartbeat: keeps the drive alive; the first one starts it if asked to."""
-        with self._lock:
-            if self._awaiting_heartbeat:
-                self._awaiting_heartbeat = False
-                ok, reason = self.controller.set_drive(self.v["frequency_hz"], self.v["gamma_g"], self.v["ramp_g_s"])
-                (self.get_logger().info if ok else self.get_logger().error)(f"first heartbeat: set point {reason}")
-            t_s = None
-            if self._clock_start_ns is not None:  # sim backend: the sample clock follows the node clock
-                t_s = max(self.controller.t_s, (self.get_clock().now().nanoseconds - self._clock_start_ns) / 1e9)
-            self.controller.heartbeat(t_s)
+        if self._awaiting_heartbeat:
+            self._awaiting_heartbeat = False
+            ok, reason = self._command(lambda: self.controller.set_drive(
+                self.v["frequency_hz"], self.v["gamma_g"], self.v["ramp_g_s"]))
+            (self.get_logger().info if ok else self.get_logger().error)(f"first heartbeat: set point {reason}")
+        t_s = None
+        if self._clock_start_ns is not None:  # sim backend: the sample clock follows the node clock
+            t_s = max(self.controller.t_s, (self.get_clock().now().nanoseconds - self._clock_start_ns) / 1e9)
+        self.controller.heartbeat(t_s)  # one time stamp: taken without waiting for the drive loop
 
     def on_set_drive(self, req: SetDrive.Request, resp: SetDrive.Response) -> SetDrive.Response:
-        with self._lock:
+        def set_drive() -> tuple[bool, str]:
             ramp = None  # the configured rate, unless a ramp time is asked for
             if req.ramp_time_s > 0 and math.isfinite(req.ramp_time_s) and math.isfinite(req.gamma_g):
                 now_g = self.last.gamma_set_g if self.last is not None and math.isfinite(self.last.gamma_set_g) else 0.0
                 ramp = abs(req.gamma_g - now_g) / req.ramp_time_s or None
-            ok, reason = self.controller.set_drive(req.frequency_hz, req.gamma_g, ramp)
+            answer = self.controller.set_drive(req.frequency_hz, req.gamma_g, ramp)
             self.controller.heartbeat()
-            resp.gamma_ceiling_g = self._ceiling_g(req.frequency_hz)
+            return answer
+
+        try:
+            ok, reason = self._command(set_drive)
+        except RuntimeError as exc:
+            ok, reason = False, str(exc)
+        resp.gamma_ceiling_g = self._ceiling_g(req.frequency_hz)
         resp.accepted, resp.reason = bool(ok), reason
         if ok:  # one severity per call site: rclpy refuses a call site that changes it
             self.get_logger().info(f"set_drive: {reason}")
@@ -237,8 +281,10 @@ class ShakerNode(Node):
         return resp
 
     def on_reset_fault(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
-        with self._lock:
-            resp.success, resp.message = self.controller.reset_fault()
+        try:
+            resp.success, resp.message = self._command(self.controller.reset_fault)
+        except RuntimeError as exc:
+            resp.success, resp.message = False, str(exc)
         return resp
 
     # --- the control loop ------------------------------------------------------------------
@@ -302,6 +348,7 @@ class ShakerNode(Node):
         try:
             while not self._stop.is_set():
                 with self._lock:
+                    self._take_commands()
                     rec = self.controller.step()
                     blk = self.controller.last_block
                 try:

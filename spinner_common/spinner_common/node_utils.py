@@ -9,12 +9,14 @@ and converts between ROS stamps and integer nanoseconds in one place.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -28,6 +30,9 @@ DIAG_OK = DiagnosticStatus.OK
 DIAG_WARN = DiagnosticStatus.WARN
 DIAG_ERROR = DiagnosticStatus.ERROR
 DIAG_STALE = DiagnosticStatus.STALE
+
+FLUSH_S = 1.0
+"""Wall seconds a stopping node waits, at most, until its subscribers have acknowledged what it published last."""
 
 
 def declare_parameters(node: Node, specs: Iterable[ParamSpec], complete: bool = True) -> dict[str, Any]:
@@ -153,6 +158,20 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
     return list(argv[:i]), list(argv[i:])
 
 
+def flush_publishers(node: Node, timeout_s: float = FLUSH_S) -> bool:
+    """Wait (at most ``timeout_s`` in all) until every reliable publisher of ``node`` has its messages acknowledged
+    by its subscribers; whether they all were. A reliable message lost on the way (a full socket buffer on a
+    loaded machine) is sent again by its writer, which must still exist: a node that exits at once after its
+    last message can lose it for one subscriber and not another (a frame's ground truth for the recorder,
+    its image not for the tracker)."""
+    end = time.monotonic() + timeout_s
+    acked = True
+    for publisher in list(node.publishers):
+        left_ns = max(0, round((end - time.monotonic()) * 1e9))
+        acked = publisher.wait_for_all_acked(Duration(nanoseconds=left_ns)) and acked
+    return acked
+
+
 def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | None = None) -> int:
     """Start rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly; return the exit code.
 
@@ -167,7 +186,8 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     Started by a run's supervisor (:mod:`spinner_common.lifeline`), the node also ends
     when the supervisor dies: SIGTERM from the kernel, or its own check of the parent
     pid in every spin slice; an orphan that does not finish its clean shutdown within
-    ``lifeline.ORPHAN_EXIT_S`` is ended. Once stopping, further SIGINT/SIGTERM are
+    ``lifeline.ORPHAN_EXIT_S`` is ended. Before it leaves the graph, the node waits until its last messages are
+    acknowledged (:func:`flush_publishers`). Once stopping, further SIGINT/SIGTERM are
     ignored, so that the clean stop (the shaker's taper) always runs to its end.
     """
     import signal
@@ -219,6 +239,9 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         close = getattr(node, "close", None)
         if callable(close):
             close()
+        if not flush_publishers(node):
+            rclpy.logging.get_logger(logger_name).warning(
+                f"stopping: not every subscriber acknowledged the last messages within {FLUSH_S:g} s")
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

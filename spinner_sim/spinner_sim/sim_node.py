@@ -155,12 +155,16 @@ class SimNode(Node):
 
     # --- the simulation loop ------------------------------------------------------------
     def _subscribed_by_others(self, topic: str) -> bool:
-        """Whether a node other than this one subscribes to ``topic`` (``topic@node``: that node does)."""
+        """Whether a node other than this one subscribes to ``topic`` (``topic@node``: that node does), and this
+        node's own publisher of it (if any) has matched every such subscription: the graph can show a
+        subscription a moment before the writer matches it, and a message published then is lost to it."""
         topic, _, node = topic.partition("@")
         name = self.resolve_topic_name(topic)
-        return any((i.node_name, i.node_namespace) != (self.get_name(), self.get_namespace())
-                   and (not node or i.node_name == node)
-                   for i in self.get_subscriptions_info_by_topic(name))
+        others = [i for i in self.get_subscriptions_info_by_topic(name)
+                  if (i.node_name, i.node_namespace) != (self.get_name(), self.get_namespace())]
+        if not any(not node or i.node_name == node for i in others):
+            return False
+        return all(p.get_subscription_count() >= len(others) for p in self.publishers if p.topic_name == name)
 
     def _ready(self) -> bool:
         """True once the start delay is over and every awaited topic has a subscriber (or the wait timed out)."""

@@ -28,6 +28,11 @@ from spinner_lab.session_options import add_player_arguments
 
 NODE_NAME = "player"
 
+MATCH_SETTLE_S = 1.0
+"""Wall seconds the player still waits once every topic has a subscriber (``--wait-for-subscribers``): DDS
+matches the two ends of a topic apart, and a subscriber that has not yet matched the player's writer
+loses what is published meanwhile (the first two frames of a replay, seen on a loaded machine)."""
+
 
 class PlayerNode(Node):
     """Publishers for the recorded topics, pause/resume services and the optional clock."""
@@ -134,6 +139,9 @@ def run_player(args: argparse.Namespace, ros_args: list[str] | None = None) -> i
             rclpy.spin_once(node, timeout_sec=0.02)
         wait_end = time.monotonic() + args.wait_for_subscribers
         while rclpy.ok() and time.monotonic() < wait_end and not node.all_matched():
+            rclpy.spin_once(node, timeout_sec=0.02)
+        settle_end = time.monotonic() + (MATCH_SETTLE_S if args.wait_for_subscribers > 0 else 0.0)
+        while rclpy.ok() and time.monotonic() < settle_end:
             rclpy.spin_once(node, timeout_sec=0.02)
         while rclpy.ok():
             node.clock = PlaybackClock(first_ns, args.rate)

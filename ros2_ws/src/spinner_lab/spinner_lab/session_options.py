@@ -55,5 +55,6 @@ def add_player_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delay-s", type=float, default=0.5,
                         help="wait this long after creating publishers (discovery) before playing")
     parser.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="SECONDS",
-                        help="before playing, wait up to this long until every topic has a subscriber")
+                        help="before playing, wait up to this long until every topic has a subscriber (then 1 s "
+                        "more, for the subscribers' side to match)")
     parser.add_argument("--start-paused", action="store_true", help="wait for ~/resume before playing")

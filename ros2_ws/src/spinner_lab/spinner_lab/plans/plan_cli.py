@@ -138,7 +138,7 @@ class PlanRunner:
             monitor = RunMonitor(graph, run.mode == "sim", run_nodes, run.record.records)
             watching = threading.Thread(target=self._watch, args=(supervisor, monitor, watch_stop), daemon=True)
             watching.start()
-            link = RosLink(PLAN_NODE)
+            link = RosLink(PLAN_NODE, sim=cfg.sim)
             deadline = time.monotonic() + START_TIMEOUT_S
             while (link.shaker() is None or link.now_s() is None) and not self.stop_reasons:
                 if time.monotonic() > deadline:

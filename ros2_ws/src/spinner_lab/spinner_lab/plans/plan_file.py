@@ -3,7 +3,8 @@
 Layout (see ``data/plans/fig3b.yaml``)::
 
     name: fig3b
-    run: {...}          # a run description (spinner-lab run's layout); its duration_s is unused
+    run: {...}          # a run description (spinner-lab run's layout); its duration_s is unused; without a
+                        # mode, a rig (run.rig) with a real shaker backend makes it a hardware plan (mode_of)
     defaults: {...}     # step keys every step takes unless it gives its own
     steps: [{...}, ...] # one mapping of step keys per step
 
@@ -24,6 +25,7 @@ from typing import Any
 
 import yaml
 from spinner_common.params import ConfigError, ParamSpec, section_values
+from spinner_common.rig import load_rig
 
 from spinner_lab import run_config
 from spinner_lab.run_config import RunConfig
@@ -121,6 +123,22 @@ class PlanConfig:
         return self.run.sim_params.get(name, next(p.default for p in PARAMS if p.name == name))
 
 
+def mode_of(run: Mapping[str, Any]) -> str:
+    """The plan's mode: the run's ``mode`` when it gives one; else ``hardware`` when the rig it names drives a real
+    shaker (its ``shaker.backend`` is not the simulated plant), else ``sim``. So one plan file runs on the
+    simulated rig or on the rig with nothing changed but the rig's name."""
+    if "mode" in run:
+        return run["mode"]
+    rig = run.get("rig")
+    if not isinstance(rig, str) or not rig:
+        return "sim"
+    try:
+        shaker = load_rig(rig).get("shaker") or {}
+    except ValueError:
+        return "sim"  # the run's own check names the rig's problem
+    return "hardware" if shaker.get("backend", "sim") != "sim" else "sim"
+
+
 def gamma_from_displacement_g(displacement_mm: float, frequency_hz: float) -> float:
     """Peak acceleration (g) of a sinusoidal displacement of amplitude ``displacement_mm`` at ``frequency_hz``."""
     return displacement_mm * (2.0 * math.pi * frequency_hz) ** 2 / G_MM_S2
@@ -165,7 +183,7 @@ def from_dict(raw: Any) -> PlanConfig:
         problems.append("run: missing or not a mapping (a run description: mode, drive, spinners, sim, ...)")
     else:
         try:
-            run = run_config.from_dict({**run_raw, "name": run_raw.get("name", name)})
+            run = run_config.from_dict({**run_raw, "name": run_raw.get("name", name), "mode": mode_of(run_raw)})
         except ConfigError as exc:
             problems += [f"run.{p}" for p in exc.problems]
     defaults, found = section_values("defaults", raw.get("defaults"), STEP_PARAMS)

@@ -2,9 +2,11 @@
 
 Runs rclpy in a background thread. Holds the latest ``shaker/state``, a buffer of the
 pair's states from ``spinners/state`` (run time = the message stamps: simulated time in
-simulation, the camera's clock on the rig), calls ``shaker/set_drive``, ``shaker/stop``,
-``shaker/reset_fault`` and ``sim/reset``, and publishes the plan's events on ``plan/events``
-(std_msgs/String, one JSON object each) so that the recording marks every step.
+simulation, the camera's clock on the rig; in simulation the shaker's states, stamped on the
+simulated clock, tell the run time too: the plan needs no ``/clock`` stream of its own), calls
+``shaker/set_drive``, ``shaker/stop``, ``shaker/reset_fault`` and ``sim/reset``, and publishes the
+plan's events on ``plan/events`` (std_msgs/String, one JSON object each) so that the recording marks
+every step.
 """
 
 from __future__ import annotations
@@ -51,13 +53,12 @@ SHAKER_STATES = {0: "IDLE", 1: "RAMPING", 2: "HOLDING", 3: "STOPPING", 4: "FAULT
 class RosLink:
     """Owns rclpy (init, node, executor thread) for the plan process."""
 
-    def __init__(self, node_name: str = "plan") -> None:
+    def __init__(self, node_name: str = "plan", sim: bool = True) -> None:
         import rclpy
         from rcl_interfaces.srv import SetParameters
         from rclpy.executors import MultiThreadedExecutor
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
-        from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
         from std_srvs.srv import Trigger
 
@@ -79,8 +80,7 @@ class RosLink:
         self._statuses: tuple[int, ...] = ()
         self.node.create_subscription(ShakerState, "shaker/state", self._on_shaker, 10)
         self._clock_s: float | None = None
-        self.node.create_subscription(Clock, "/clock", self._on_clock, QoSProfile(
-            depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self._sim = sim
         self.node.create_subscription(SpinnerStateArray, "spinners/state", self._on_pair, PAIR_DEPTH)
         # transient local: a recorder that discovers the topic late still gets every mark
         events_qos = QoSProfile(depth=EVENTS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
@@ -105,10 +105,8 @@ class RosLink:
         with self._lock:
             self._shaker = reading
             self.shaker_states += 1
-
-    def _on_clock(self, msg) -> None:
-        with self._lock:
-            self._clock_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+            if self._sim:  # stamped on the simulated clock
+                self._clock_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
     def _on_pair(self, msg) -> None:
         if len(msg.spinners) < 2:
@@ -138,8 +136,9 @@ class RosLink:
             return self._rows[-1][0] if self._rows else None
 
     def current_s(self) -> float | None:
-        """Run time now: the simulated clock (``/clock``) when there is one and it is ahead of the latest pair
-        state (whose processing may lag behind on a loaded machine), else the latest pair state's time."""
+        """Run time now: in simulation the latest shaker state's stamp (the simulated clock) when it is ahead of
+        the latest pair state (whose processing may lag behind on a loaded machine), else the latest pair state's
+        time."""
         with self._lock:
             latest = self._rows[-1][0] if self._rows else None
             return max(latest, self._clock_s) if latest is not None and self._clock_s is not None else latest

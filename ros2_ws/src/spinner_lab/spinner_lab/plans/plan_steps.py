@@ -238,11 +238,12 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
         yield from bps.mv(dev.operator, step["operator_prompt"])
     yield from _place(step, dev)
     interruptions = link.interruptions
-    if step["from_rest"] and not (step["reset_phase"] and dev.sim_reset is not None):
+    reset = step["reset_phase"] and dev.sim_reset is not None  # the rig's pair carries on from where it is
+    if step["from_rest"] and not reset:
         yield from _come_to_rest(index, step, dev, progress)
     yield from bps.mv(dev.shaker, DriveSetpoint(step["frequency_hz"], step["gamma_g"], step["ramp_time_s"]))
     # from now on the pair feels the new drive: samples before (still arriving, on a loaded machine) do not count
-    if step["reset_phase"] and dev.sim_reset is not None:
+    if reset:
         before = link.current_s() or -math.inf
         yield from bps.mv(dev.sim_reset, step["initial_phase_rad"])
         start = (yield from _wait_for_samples(link, before, 1)).t_s[0]
@@ -258,7 +259,7 @@ def one_step(index: int, step: dict[str, Any], dev: PlanDevices,
     values = {"index": index, "label": label, "measure": step["measure"], "frequency_hz": step["frequency_hz"],
               "gamma_g": step["gamma_g"], "displacement_mm": step["displacement_mm"], "d_mm": step["d_mm"],
               "d_over_lambda": step["d_over_lambda"], "delta_omega_rad_s": step["delta_omega_rad_s"],
-              "initial_phase_rad": step["initial_phase_rad"] if step["reset_phase"] else math.nan,
+              "initial_phase_rad": step["initial_phase_rad"] if reset else math.nan,
               "settled": ok, "settle_s": hold_start - start, **result}
     dev.readout.put(values)
     yield from bps.trigger_and_read([dev.readout])

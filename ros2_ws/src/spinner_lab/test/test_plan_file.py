@@ -92,3 +92,18 @@ def test_a_step_above_the_shakers_ceiling_at_its_frequency_is_refused():
         plan_file.from_dict(raw)
     (problem,) = err.value.problems
     assert problem.startswith("steps[2]: gamma_g 1.800 g at 90 Hz") and "above ceiling 1.712 g" in problem
+
+
+def test_without_a_mode_the_plan_follows_its_rig(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sim-rig.yaml").write_text("name: sim-rig\n")
+    (tmp_path / "rig.yaml").write_text(yaml.safe_dump({"name": "rig-A", "shaker": {"backend": "nidaqmx",
+                                                                                  "device": "Dev1"}}))
+    raw = yaml.safe_load((plans_dir() / "fig3b.yaml").read_text())
+    del raw["run"]["mode"]
+    assert plan_file.mode_of(raw["run"]) == "sim"  # no rig: the simulated one
+    assert plan_file.mode_of({**raw["run"], "rig": "sim-rig.yaml"}) == "sim"
+    assert plan_file.mode_of({**raw["run"], "rig": "rig.yaml"}) == "hardware"
+    assert plan_file.mode_of({**raw["run"], "rig": "rig.yaml", "mode": "sim"}) == "sim"  # a mode given wins
+    raw["run"]["rig"] = "sim-rig.yaml"
+    assert plan_file.from_dict(raw).sim

@@ -24,12 +24,21 @@ FREE = 78
 
 @pytest.fixture
 def occupants():
-    """A lab-like node (publishing shaker/state) on each of OCCUPIED."""
+    """A lab-like node (publishing shaker/state) on each of OCCUPIED, each seen by a newcomer to its domain before
+    the test goes on (a run's probe is such a newcomer: it cannot see a node whose own discovery is not up yet)."""
     nodes = []
     for d in OCCUPIED:
         n = DomainNode(d, "chaos_lab_occupant")
         n.node.create_publisher(Empty, "shaker/state", 10)  # the type does not matter to the check
         nodes.append(n)
+    for d in OCCUPIED:
+        watcher = DomainNode(d, "chaos_watcher")
+        try:
+            seen = watcher.spin_until(lambda w=watcher: w.node.count_publishers("shaker/state") > 0
+                                      and "chaos_lab_occupant" in w.node.get_node_names(), 30.0)
+            assert seen, f"the occupant of domain {d} is not seen"
+        finally:
+            watcher.close()
     yield nodes
     for n in nodes:
         n.close()

@@ -88,7 +88,11 @@ def test_a_shaker_fault_suspends_the_plan_until_cleared_then_the_step_is_redone(
     cut = marks.index(("suspended", "shaker FAULT"))
     suspended_in = [m for m in marks[:cut] if m[0] == "step_start"][-1][1]
     after = marks[marks.index(("cleared", "shaker FAULT")):]
-    assert after.index(("step_restart", suspended_in)) < after.index(("step_end", suspended_in))
+    # redone after the fault: measuring again (step_restart) or, when the fault came while the drive was being
+    # set, the whole step from its checkpoint (step_start again)
+    again = {("step_restart", suspended_in), ("step_start", suspended_in)}
+    redone = next((i for i, m in enumerate(after) if m in again), None)
+    assert redone is not None and redone < after.index(("step_end", suspended_in)), after
     cleared_s = next(m["run_time_s"] for m in read_marks(out / "attempt_1" / "bag") if m["event"] == "cleared")
     with open(out / "results.csv", newline="") as fh:
         row = next(r for r in csv.DictReader(fh) if r["label"] == suspended_in)

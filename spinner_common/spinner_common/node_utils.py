@@ -31,8 +31,10 @@ DIAG_WARN = DiagnosticStatus.WARN
 DIAG_ERROR = DiagnosticStatus.ERROR
 DIAG_STALE = DiagnosticStatus.STALE
 
-FLUSH_S = 1.0
-"""Wall seconds a stopping node waits, at most, until its subscribers have acknowledged what it published last."""
+FLUSH_S = 0.5
+"""Wall seconds a stopping node waits, at most, until its subscribers have acknowledged what it published last
+(a topic published rarely may see its acknowledgement only with its writer's next periodic heartbeat, seconds
+later: a bound, so that a run's stop stays short)."""
 
 
 def declare_parameters(node: Node, specs: Iterable[ParamSpec], complete: bool = True) -> dict[str, Any]:
@@ -158,18 +160,19 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
     return list(argv[:i]), list(argv[i:])
 
 
-def flush_publishers(node: Node, timeout_s: float = FLUSH_S) -> bool:
+def flush_publishers(node: Node, timeout_s: float = FLUSH_S) -> list[str]:
     """Wait (at most ``timeout_s`` in all) until every reliable publisher of ``node`` has its messages acknowledged
-    by its subscribers; whether they all were. A reliable message lost on the way (a full socket buffer on a
-    loaded machine) is sent again by its writer, which must still exist: a node that exits at once after its
-    last message can lose it for one subscriber and not another (a frame's ground truth for the recorder,
-    its image not for the tracker)."""
+    by its subscribers; the topics whose messages were not. A reliable message lost on the way (a full socket
+    buffer on a loaded machine) is sent again by its writer, which must still exist: a node that exits at once
+    after its last message can lose it for one subscriber and not another (a frame's ground truth for the
+    recorder, its image not for the tracker)."""
     end = time.monotonic() + timeout_s
-    acked = True
+    unacked = []
     for publisher in list(node.publishers):
         left_ns = max(0, round((end - time.monotonic()) * 1e9))
-        acked = publisher.wait_for_all_acked(Duration(nanoseconds=left_ns)) and acked
-    return acked
+        if not publisher.wait_for_all_acked(Duration(nanoseconds=left_ns)):
+            unacked.append(publisher.topic_name)
+    return unacked
 
 
 def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | None = None) -> int:
@@ -239,9 +242,10 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         close = getattr(node, "close", None)
         if callable(close):
             close()
-        if not flush_publishers(node):
-            rclpy.logging.get_logger(logger_name).warning(
-                f"stopping: not every subscriber acknowledged the last messages within {FLUSH_S:g} s")
+        unacked = flush_publishers(node)
+        if unacked:
+            rclpy.logging.get_logger(logger_name).info(
+                f"stopping: the last messages on {', '.join(unacked)} were not all acknowledged within {FLUSH_S:g} s")
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -148,7 +148,11 @@ def test_a_shaker_fault_suspends_the_plan_until_cleared_then_the_step_is_redone(
     cut = kinds.index(("suspended", "shaker FAULT"))
     assert [k for k in kinds[:cut] if k[0] == "step_start"][-1] == ("step_start", "step1"), kinds  # mid-step1
     after = kinds[kinds.index(("cleared", "shaker FAULT")):]
-    assert after.index(("step_restart", "step1")) < after.index(("step_end", "step1"))
+    # redone after the fault: measuring again (step_restart) or, when the fault came while the drive was being
+    # set, the whole step from its checkpoint (step_start again)
+    again = {("step_restart", "step1"), ("step_start", "step1")}
+    redone = next((i for i, m in enumerate(after) if m in again), None)
+    assert redone is not None and redone < after.index(("step_end", "step1")), after
     assert kinds.count(("step_end", "step1")) == 1
     cleared_s = next(m["run_time_s"] for m in marks if m["event"] == "cleared")
     row = plan_run["first_rows"][0]

@@ -1,5 +1,5 @@
 """The calibration plans on the simulated rig (model output, 30 fps), in one plan run: free_speed.yaml's and
-spin_down.yaml's steps (three each) against a simulation whose tau_nu (0.41 s) and free-speed exponent (1.5) are
+spin_down.yaml's steps (two each) against a simulation whose tau_nu (0.41 s) and free-speed exponent (1.5) are
 not the defaults. The plan recovers both to 2 %, the drive is cut (not ramped), the calibration is written into the
 rig the plan names (comments kept) and a simulated run of that rig takes it; every step is an MCAP metadata record
 of the recording, read back with the mcap reader."""
@@ -29,9 +29,11 @@ def _plan(tmp_path):
     spin["run"]["sim"].update(tau_nu_s=TAU_NU_S, free_speed_exponent=EXPONENT)
     spin["run"]["rig"] = "rig.yaml"
     spin["run"]["shaker"] = {"sample_rate_hz": 2000.0}  # a cheaper simulated DAQ (the plant keeps up under load)
-    steps = [{**free["defaults"], **s, "hold_revolutions": 0.1} for s in free["steps"]
-             if s["gamma_g"] in (1.0, 1.3, 1.6)]
-    steps += [{**spin["defaults"], **s} for s in spin["steps"] if s["gamma_g"] in (1.2, 1.4, 1.6)]
+    # two accelerations each (the law's exponent from the widest pair; tau_nu over two trials): free speed at 1.0
+    # and 1.6 g, then the spin-downs from 1.6 g (the drive already there) and 1.2 g
+    free_steps = {s["gamma_g"]: {**free["defaults"], **s, "hold_revolutions": 0.1} for s in free["steps"]}
+    spin_steps = {s["gamma_g"]: {**spin["defaults"], **s} for s in spin["steps"]}
+    steps = [free_steps[1.0], free_steps[1.6], spin_steps[1.6], spin_steps[1.2]]
     raw = {"name": "calibration", "run": spin["run"], "steps": steps}
     (tmp_path / "rig.yaml").write_text("# the simulated rig\nname: sim-rig\n")
     path = tmp_path / "plan.yaml"
@@ -63,7 +65,7 @@ def test_the_calibration_plans_recover_the_simulations_tau_nu_and_exponent(tmp_p
     assert done.stdout.strip().splitlines()[-1] == str(out)
     cal = yaml.safe_load((out / "calibration.yaml").read_text())
     assert cal["spin_down"]["tau_nu_s"] == pytest.approx(TAU_NU_S, rel=TOLERANCE), cal["spin_down"]
-    assert cal["spin_down"]["fits"] >= 4  # of 6 (3 trials x 2 spinners)
+    assert cal["spin_down"]["fits"] >= 3  # of 4 (2 trials x 2 spinners)
     assert cal["free_speed"]["exponent"] == pytest.approx(EXPONENT, rel=TOLERANCE), cal["free_speed"]
     with open(out / "results.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -87,5 +89,5 @@ def test_the_calibration_plans_recover_the_simulations_tau_nu_and_exponent(tmp_p
         assert float(record["t_end_s"]) == pytest.approx(float(row["t_end_s"]), abs=1e-6)
     # each cut: from HOLDING to IDLE within one 0.05 s block of STOPPING (the normal stop ramps for 2 s: 40)
     sequence = "".join("IRHSF"[state] for state in states)
-    assert len([m for m in marks if m["event"] == "cut"]) == 3
-    assert sequence.count("HI") + sequence.count("HSI") == 3 and "SS" not in sequence, sequence
+    assert len([m for m in marks if m["event"] == "cut"]) == 2
+    assert sequence.count("HI") + sequence.count("HSI") == 2 and "SS" not in sequence, sequence

@@ -6,7 +6,6 @@ lasts longer than the limit, with the first step's result kept.
 """
 
 import csv
-import os
 import subprocess
 import time
 
@@ -23,13 +22,13 @@ TOLERANCE_RAD = 0.01
 """The issue's tolerance; the tracker's angle error (RMS <= 0.02 deg, test_sim_camera_tracking.py) is far below."""
 
 
-def _move_spinner_2(x_mm: float) -> None:
+def _move_spinner_2(x_mm: float, domain_id: int) -> None:
     """As a hand would: take spinner 2 out of the camera's view (the simulated rig's live positions)."""
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
 
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, domain_id=domain_id)
     node = rclpy.create_node("test_hand", context=context)
     try:
         client = node.create_client(SetParameters, "sim/set_parameters")
@@ -66,7 +65,6 @@ def camera_plan(tmp_path_factory):
     raw["run"]["camera"] = {"width_px": 576, "height_px": 240, "frame_rate_hz": 2.0, "compressed": ""}
     raw["run"]["shaker"] = {"sample_rate_hz": 2000.0}  # a cheaper simulated DAQ
     raw["suspenders"].update(abort_after_s=3.0, resume_after_s=1.0)
-    raw["run"]["ros"] = {"domain_id": int(os.environ["ROS_DOMAIN_ID"])}  # the test's hand moves a spinner
     path = tmp / "plan.yaml"
     path.write_text(yaml.safe_dump(raw))
     out = tmp / "p"
@@ -77,7 +75,7 @@ def camera_plan(tmp_path_factory):
         while not _rows(out / "results.csv") and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.2)
         assert proc.poll() is None, proc.communicate()[1][-3000:]
-        _move_spinner_2(300.0)
+        _move_spinner_2(300.0, yaml.safe_load((out / "attempt_1" / "graph.yaml").read_text())["domain_id"])
         stdout, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:

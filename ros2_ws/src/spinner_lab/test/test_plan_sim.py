@@ -14,7 +14,6 @@ the results table, the event stream and the summary picture with the model's cur
 import csv
 import json
 import math
-import os
 import signal
 import subprocess
 import threading
@@ -36,17 +35,18 @@ from spinner_interfaces.msg import ShakerState
 pytestmark = pytest.mark.integration  # a plan's whole graph: node processes over DDS
 
 TOLERANCE_RAD = 0.01
-FAULT_AT_S = 100.0
-"""The simulated DAQ's failure, s of its sample clock (the simulated time it has stepped; the first step's
-settling and hold span about 50-600 s of it, however loaded the machine)."""
+FAULT_AT_S = 40.0
+"""The simulated DAQ's failure, s of its sample clock (the blocks it has stepped: its plant lags the simulated
+clock by a load-dependent factor, so this is not the pair's time): early in the first step, while its drive is set
+or its phase settles (the 85 Hz step is the longest of the plan)."""
 
 
 class Operator:
     """Watches shaker/state; a second into a FAULT, resets it (as the operator would)."""
 
-    def __init__(self, after_s: float = 1.0) -> None:
+    def __init__(self, domain_id: int, after_s: float = 1.0) -> None:
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node("test_operator", context=self.context)
         self.fault_since = None
         self.resets = 0
@@ -77,6 +77,20 @@ class Operator:
         self.context.try_shutdown()
 
 
+def _start(args, session, timeout_s=60.0):
+    """``spinner-lab ARGS`` and an operator on the ROS domain its attempt ``session`` claimed (graph.yaml)."""
+    proc = subprocess.Popen(["spinner-lab", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and proc.poll() is None:
+        graph = session / "graph.yaml"
+        domain = (yaml.safe_load(graph.read_text()) or {}).get("domain_id") if graph.is_file() else None
+        if domain is not None:
+            return proc, Operator(domain)
+        time.sleep(0.05)
+    proc.kill()
+    raise AssertionError(f"no graph.yaml in {session}: {proc.communicate()[1][-3000:]}")
+
+
 def _rows(path):
     if not path.is_file():
         return []
@@ -94,31 +108,33 @@ def plan_run(tmp_path_factory):
     # the simulated DAQ fails once (the drive halts, FAULT latches); 2 kHz: a cheaper simulated DAQ, same faults
     raw["run"]["shaker"] = {"sample_rate_hz": 2000.0, "inject": [f"daq_error@{FAULT_AT_S:g}"]}
     raw["suspenders"]["resume_after_s"] = 0.5
-    raw["run"]["ros"] = {"domain_id": int(os.environ["ROS_DOMAIN_ID"])}  # the test's operator resets the fault
     path = tmp / "plan.yaml"
     path.write_text(yaml.safe_dump(raw))
     out = tmp / "p"
     results = out / "results.csv"
-    operator = Operator()
+    proc, operator = _start(["plan", str(path), "--out", str(out)], out / "attempt_1")
     try:
-        proc = subprocess.Popen(["spinner-lab", "plan", str(path), "--out", str(out)], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
-        try:
-            deadline = time.monotonic() + 240
-            while len(_rows(results)) < 1 and time.monotonic() < deadline and proc.poll() is None:
-                time.sleep(0.2)
-            time.sleep(1.0)  # into the second step
-            proc.send_signal(signal.SIGTERM)
-            first = proc.communicate(timeout=120)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-        first_rows = _rows(results)
-        resumed = subprocess.run(["spinner-lab", "plan", "--resume", str(out)], capture_output=True, text=True,
-                                 timeout=400)
+        deadline = time.monotonic() + 240
+        while len(_rows(results)) < 1 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        time.sleep(1.0)  # into the second step
+        proc.send_signal(signal.SIGTERM)
+        first = proc.communicate(timeout=120)
     finally:
         operator.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    first_rows = _rows(results)
+    again, second_operator = _start(["plan", "--resume", str(out)], out / "attempt_2")  # the fault recurs in it
+    try:
+        resumed = subprocess.CompletedProcess(again.args, 0, *again.communicate(timeout=400))
+        resumed.returncode = again.returncode
+    finally:
+        second_operator.close()
+        if again.poll() is None:
+            again.kill()
+            again.wait()
     return {"cfg": plan_file.load(path), "tmp": tmp, "out": out, "first": (proc.returncode, *first),
             "first_rows": first_rows, "resumed": resumed, "resets": operator.resets}
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import time
 
 import pytest
 from chaos import (
@@ -38,8 +39,10 @@ def test_a_killed_node_stops_the_run_names_it_and_leaves_a_readable_session(tmp_
         procs = run_children(run, 5 if output == "camera" else 4)
         listener = DomainNode(graph["domain_id"], "chaos_listener")
         listener.listen(ShakerState, "shaker/state")
-        # mid-run: the shaker's states have been flowing into the recording for a while
-        assert listener.spin_until(lambda: len(listener.msgs["shaker/state"]) >= 20, 60.0)
+        # mid-run: the shaker's states have been flowing into the recording for longer than what a killed recorder
+        # may lose (its last second, tests/test_recorder_loss_bound.py)
+        states = listener.msgs["shaker/state"]
+        assert listener.spin_until(lambda: len(states) >= 20 and time.monotonic() - states[0][0] >= 2.0, 60.0)
         target = next(p for p in procs if f"__node:={victim}" in p.cmdline())
         target.send_signal(signal.SIGKILL)
         stdout, stderr = finish(run)

@@ -248,13 +248,23 @@ def test_spinner_lab_stop_zeroes_the_emulated_daq_output_within_0p2_s(tmp_path):
         assert probe.spin_until(lambda: any(m.state == ShakerState.STATE_HOLDING for m in probe.msgs["shaker/state"]),
                                 60.0), node.stderr.read() if node.poll() is not None else "never held"
         launched = time.time()
-        done = subprocess.run(["spinner-lab", "stop"], capture_output=True, text=True, timeout=60,
-                              env={**os.environ})
+        before = len(probe.msgs["shaker/state"])
+        done = subprocess.run(["spinner-lab", "stop", "--domain-id", os.environ["ROS_DOMAIN_ID"]],  # this node only
+                              capture_output=True, text=True, timeout=60, env={**os.environ})
         assert done.returncode == 0, done.stdout + done.stderr
         sent = float(re.search(r"at (\d+\.\d+)", done.stdout).group(1))
-        probe.spin_until(lambda: probe.msgs["shaker/state"][-1].state == ShakerState.STATE_IDLE, 10.0)
-        assert probe.msgs["shaker/state"][-1].state == ShakerState.STATE_IDLE
-        assert all(m.fault == "" for m in probe.msgs["shaker/state"])
+
+        def ended() -> list[int]:
+            """Indices of the states since the request that are IDLE or FAULT."""
+            states = probe.msgs["shaker/state"]
+            return [i for i in range(before, len(states))
+                    if states[i].state in (ShakerState.STATE_IDLE, ShakerState.STATE_FAULT)]
+
+        probe.spin_until(ended, 10.0)
+        states = probe.msgs["shaker/state"]
+        # the stop ends the drive cleanly: IDLE, with no fault on the way there
+        assert ended() and states[ended()[0]].state == ShakerState.STATE_IDLE, [states[i] for i in ended()[:1]]
+        assert all(m.fault == "" for m in states[:ended()[0] + 1])
     finally:
         _, err = stop(node)
         probe.close()

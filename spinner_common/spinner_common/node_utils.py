@@ -9,14 +9,12 @@ and converts between ROS stamps and integer nanoseconds in one place.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -30,11 +28,6 @@ DIAG_OK = DiagnosticStatus.OK
 DIAG_WARN = DiagnosticStatus.WARN
 DIAG_ERROR = DiagnosticStatus.ERROR
 DIAG_STALE = DiagnosticStatus.STALE
-
-FLUSH_S = 0.5
-"""Wall seconds a stopping node waits, at most, until its subscribers have acknowledged what it published last
-(a topic published rarely may see its acknowledgement only with its writer's next periodic heartbeat, seconds
-later: a bound, so that a run's stop stays short)."""
 
 
 def declare_parameters(node: Node, specs: Iterable[ParamSpec], complete: bool = True) -> dict[str, Any]:
@@ -160,21 +153,6 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
     return list(argv[:i]), list(argv[i:])
 
 
-def flush_publishers(node: Node, timeout_s: float = FLUSH_S) -> list[str]:
-    """Wait (at most ``timeout_s`` in all) until every reliable publisher of ``node`` has its messages acknowledged
-    by its subscribers; the topics whose messages were not. A reliable message lost on the way (a full socket
-    buffer on a loaded machine) is sent again by its writer, which must still exist: a node that exits at once
-    after its last message can lose it for one subscriber and not another (a frame's ground truth for the
-    recorder, its image not for the tracker)."""
-    end = time.monotonic() + timeout_s
-    unacked = []
-    for publisher in list(node.publishers):
-        left_ns = max(0, round((end - time.monotonic()) * 1e9))
-        if not publisher.wait_for_all_acked(Duration(nanoseconds=left_ns)):
-            unacked.append(publisher.topic_name)
-    return unacked
-
-
 def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | None = None) -> int:
     """Start rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly; return the exit code.
 
@@ -189,8 +167,7 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     Started by a run's supervisor (:mod:`spinner_common.lifeline`), the node also ends
     when the supervisor dies: SIGTERM from the kernel, or its own check of the parent
     pid in every spin slice; an orphan that does not finish its clean shutdown within
-    ``lifeline.ORPHAN_EXIT_S`` is ended. Before it leaves the graph, the node waits until its last messages are
-    acknowledged (:func:`flush_publishers`). Once stopping, further SIGINT/SIGTERM are
+    ``lifeline.ORPHAN_EXIT_S`` is ended. Once stopping, further SIGINT/SIGTERM are
     ignored, so that the clean stop (the shaker's taper) always runs to its end.
     """
     import signal
@@ -242,10 +219,6 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         close = getattr(node, "close", None)
         if callable(close):
             close()
-        unacked = flush_publishers(node)
-        if unacked:
-            rclpy.logging.get_logger(logger_name).info(
-                f"stopping: the last messages on {', '.join(unacked)} were not all acknowledged within {FLUSH_S:g} s")
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

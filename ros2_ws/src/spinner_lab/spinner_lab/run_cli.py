@@ -129,9 +129,10 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
     status = 0
     total_s = cfg.settle_s + cfg.duration_s
     try:
+        # the supervisor's node first: its discovery overlaps the nodes' start-up, so that it sees the clock's start
+        watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, cfg.record.records)
         for spec in specs:
             supervisor.start(spec)
-        watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, cfg.record.records)
         started = time.monotonic()
         locks = InterlockWatch(watcher.node, Interlocks(cfg.interlocks), started)
         unit = "sim s" if cfg.mode == "sim" else "s"

@@ -130,16 +130,15 @@ class PlanRunner:
         old = {s: signal.signal(s, lambda signum, _f: self.request_stop(f"stopped by {signal.Signals(signum).name}"))
                for s in (signal.SIGINT, signal.SIGTERM)}
         watch_stop = threading.Event()
-        link = events = progress = pumping = monitor = watching = None
+        link = events = progress = pumping = monitor = None
         status = 1
         try:
-            # the plan's own nodes first (as a run's supervisor): their discovery overlaps the nodes' start-up
-            monitor = RunMonitor(graph, run.mode == "sim", run_nodes, run.record.records)
-            link = RosLink(PLAN_NODE, sim=cfg.sim)
             for spec in specs:
                 supervisor.start(spec)
+            monitor = RunMonitor(graph, run.mode == "sim", run_nodes, run.record.records)
             watching = threading.Thread(target=self._watch, args=(supervisor, monitor, watch_stop), daemon=True)
             watching.start()
+            link = RosLink(PLAN_NODE, sim=cfg.sim)
             deadline = time.monotonic() + START_TIMEOUT_S
             while (link.shaker() is None or link.now_s() is None) and not self.stop_reasons:
                 if time.monotonic() > deadline:
@@ -186,8 +185,7 @@ class PlanRunner:
             watch_stop.set()  # the nodes are stopped on purpose now: not a reason to stop
             if monitor is not None:
                 monitor.stopping = True  # the shaker keeps its heartbeat until it is stopped
-                if watching is not None:
-                    watching.join(timeout=5.0)
+                watching.join(timeout=5.0)
             supervisor.stop_all(drain_s=DRAIN_S)
             if monitor is not None:
                 monitor.close()

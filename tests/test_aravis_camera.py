@@ -16,7 +16,7 @@ from spinner_sim.render import CameraModel, SceneStyle
 from spinner_tracker.sources.aravis import AravisSource
 from spinner_tracker.sources.settings import CameraSettings
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 
 @pytest.fixture(scope="module", autouse=True)

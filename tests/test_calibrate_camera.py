@@ -15,7 +15,7 @@ from spinner_lab.calibrate_camera_cli import CalibrateCameraVerb
 from spinner_sim.render import CameraModel, SceneStyle
 from spinner_tracker.camera_calibration_file import read_calibration_file
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 POSITIONS_MM = ((-14.0, 0.0), (14.0, 0.0))
 

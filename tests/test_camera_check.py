@@ -18,7 +18,7 @@ from spinner_sim.render import CameraModel, SceneStyle
 from spinner_tracker.camera_calibration_file import read_calibration_file
 from spinner_tracker.preflight import CAMERA_ITEMS, camera_preflight
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 CAMERA = CameraModel(576, 240, 11.7, centre_mm=(0.4, -0.3), rotation_rad=0.02)
 SPINNERS = [SpinnerMotion("main", 1, (-14.0, 0.0), 0.2, 0.1), SpinnerMotion("main", 1, (14.0, 0.0), 0.9, -0.1)]

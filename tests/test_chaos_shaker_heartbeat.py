@@ -21,7 +21,7 @@ from std_msgs.msg import Empty
 
 from spinner_interfaces.msg import ShakerState
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 
 def test_a_shaker_without_its_heartbeat_is_at_zero_drive_within_the_timeout_and_0p2_s():

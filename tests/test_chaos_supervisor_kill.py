@@ -34,7 +34,7 @@ from spinner_lab.run_nodes import SIM_HEARTBEAT_TIMEOUT_S
 
 from spinner_interfaces.msg import ShakerState
 
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.alone]
 
 RTF = 5.0  # chaos.run_description's real-time factor
 

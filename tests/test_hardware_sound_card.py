@@ -26,7 +26,7 @@ from shaker_bridge.drive_map import DEFAULT_SIM_MAP
 
 from spinner_interfaces.msg import ShakerState
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 APT_HINT = "as root: apt-get install -y jackd2 libportaudio2 (make setup does it when run as root)"
 

@@ -27,7 +27,7 @@ from spinner_tracker.quality import Status
 from spinner_tracker.sources import open_source
 from spinner_tracker.tracker import Tracker
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 SPINNERS = [SpinnerMotion("main", 1, (-14.0, 0.0), theta0_rad=1.9, omega_rad_s=0.3),
             SpinnerMotion("phase_drift", -1, (14.0, 0.0), theta0_rad=-2.6, omega_rad_s=-0.25)]

@@ -22,7 +22,7 @@ from spinner_common.verbs import run_verb
 from spinner_lab.session import SessionLockedError, SessionReader, recover
 from spinner_lab.session_cli import RecoverVerb
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 SPINNER_LAB = Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "spinner_lab"
 ENV = {"PYTHONPATH": os.pathsep.join([str(SPINNER_LAB), os.environ.get("PYTHONPATH", "")])}

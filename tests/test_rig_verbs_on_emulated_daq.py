@@ -25,7 +25,7 @@ from spinner_lab.session.reader import SessionReader
 
 from spinner_interfaces.msg import ShakerState
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 F_HZ = "40,70,100,130,160"
 

@@ -13,7 +13,7 @@ from std_srvs.srv import Trigger
 from spinner_interfaces.msg import AccelBlock, ShakerState
 from spinner_interfaces.srv import SetDrive
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 
 @pytest.fixture

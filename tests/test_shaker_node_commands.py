@@ -20,6 +20,8 @@ from std_msgs.msg import Empty
 
 from spinner_interfaces.srv import SetDrive
 
+pytestmark = [pytest.mark.integration, pytest.mark.alone]  # a wall-clock DAQ and a bound of a few blocks
+
 HEARTBEAT_TIMEOUT_S = 0.5
 
 

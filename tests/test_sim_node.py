@@ -16,7 +16,7 @@ from spinner_common.node_utils import stamp_to_ns
 from spinner_interfaces.msg import SpinnerStateArray
 from spinner_interfaces.srv import ResetSim
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 
 @pytest.fixture

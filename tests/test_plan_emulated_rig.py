@@ -31,7 +31,7 @@ from spinner_lab.session.reader import SessionReader
 
 from spinner_interfaces.msg import ShakerState
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.alone]  # Aravis's fake camera; the DAQ's wall clock
 
 CAMERA = {"width_px": 576, "height_px": 240, "px_per_mm": 11.7, "centre_mm": [0.0, 0.0], "rotation_rad": 0.0}
 OMEGA_RAD_S = 3.0

@@ -34,7 +34,6 @@ import math
 import os
 import queue
 import threading
-import time
 import traceback
 from array import array
 from collections.abc import Callable
@@ -73,9 +72,6 @@ from .states import ShakerState
 
 EXIT_LOOP_FAILED = 3
 """Exit code of a shaker node whose drive loop failed (the drive was cut first)."""
-
-STARVED_S = 0.5
-"""Sim backend: wall seconds between two ticks of the node's timer beyond which the node itself was starved."""
 
 COMMAND_TIMEOUT_S = 2.0
 """Hardware: wall seconds a service waits for the drive loop to take its command (normally within one block)."""
@@ -162,7 +158,6 @@ class ShakerNode(Node):
             self._outbox: queue.Queue = queue.Queue(maxsize=OUTBOX_UPDATES)
             self.unpublished = 0
         self._clock_start_ns: int | None = None
-        self._tick_wall_s: float | None = None
         self.controller.start()  # last: on hardware the DAQ's clock runs from here and the loop must keep up
         if self.backend.paced_by_node_clock:
             self.create_timer(v["block_s"], self._sim_tick)
@@ -312,17 +307,10 @@ class ShakerNode(Node):
             self._batch_accel(blk.start_sample, g, blk, header, rec.frequency_hz)
 
     def _sim_tick(self) -> None:
-        """Step the simulated plant as many blocks as the node clock has advanced (catches up skipped ticks).
-
-        A node that was itself not running for longer than :data:`STARVED_S` (a loaded machine) cannot tell
-        whether its supervisor was: the heartbeats waiting for it count from the catch-up's start, not as a gap."""
+        """Step the simulated plant as many blocks as the node clock has advanced (catches up skipped ticks)."""
         now_ns = self.get_clock().now().nanoseconds
         if now_ns == 0:
             return  # use_sim_time and no clock yet
-        wall_s = time.monotonic()
-        if self._tick_wall_s is not None and wall_s - self._tick_wall_s > STARVED_S:
-            self.controller.heartbeat()
-        self._tick_wall_s = wall_s
         if self._clock_start_ns is None:
             self._clock_start_ns = now_ns
         due = int((now_ns - self._clock_start_ns) / 1e9 / self.v["block_s"]) + 1

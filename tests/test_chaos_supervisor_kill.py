@@ -3,7 +3,7 @@
 Hung: its heartbeat stops, and the shaker faults (heartbeat lost) and has its drive
 at zero within the simulation's heartbeat timeout (+ 0.2 s) of the last heartbeat it
 got, on its own clock (simulated seconds / real-time factor: wall-equivalent; the
-rig's 0.5 s: test_chaos_shaker_heartbeat.py). Dead: every node is gone within 2 s,
+rig's: test_chaos_shaker_heartbeat.py). Dead: every node is gone within 2 s,
 and `recover` leaves a session that holds the data up to at most 1 s
 (wall-equivalent) before the kill.
 """

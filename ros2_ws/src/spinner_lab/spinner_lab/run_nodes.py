@@ -95,9 +95,10 @@ HEARTBEAT_TIMEOUT_S = 1.0
 0.3 s faulted healthy runs in CI (a Python heartbeat thread starved on a loaded 2-core machine); the
 supervisor's death is caught at once by the lifeline (parent watch), the heartbeat covers a hung one."""
 
-SIM_HEARTBEAT_TIMEOUT_S = 2.0
+SIM_HEARTBEAT_TIMEOUT_S = 3.0
 """The same in simulation, in wall-equivalent seconds: nothing physical is driven there, and a loaded
-machine (seen: 0.3 s gaps with the load average at 15 on 2 cores) must not fault a run."""
+machine must not fault a run (seen: 0.3 s gaps with the load average at 15 on 2 cores; a 2.0 s timeout
+faulted a run at load 8 with two test runs side by side)."""
 
 
 def supervised_parameters(name: str, cfg: RunConfig) -> dict[str, Any]:

@@ -73,6 +73,11 @@ from .states import ShakerState
 EXIT_LOOP_FAILED = 3
 """Exit code of a shaker node whose drive loop failed (the drive was cut first)."""
 
+CATCH_UP_BLOCKS = 20
+"""Sim backend: blocks one timer callback steps at most when the node is behind its clock; the next tick goes on,
+and the services and heartbeats waiting between two ticks are answered meanwhile (200 blocks in one callback
+kept ``shaker/stop`` from answering within 2 s on a loaded machine)."""
+
 COMMAND_TIMEOUT_S = 2.0
 """Hardware: wall seconds a service waits for the drive loop to take its command (normally within one block)."""
 
@@ -314,7 +319,7 @@ class ShakerNode(Node):
         if self._clock_start_ns is None:
             self._clock_start_ns = now_ns
         due = int((now_ns - self._clock_start_ns) / 1e9 / self.v["block_s"]) + 1
-        for _ in range(min(max(0, due - self.updates), 200)):
+        for _ in range(min(max(0, due - self.updates), CATCH_UP_BLOCKS)):
             self.step()
 
     def _batch_accel(self, start: int, g: np.ndarray, blk, header: Header, f_hz: float) -> None:

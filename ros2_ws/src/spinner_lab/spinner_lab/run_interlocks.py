@@ -23,8 +23,9 @@ from spinner_lab.interlocks import Interlocks, Trip
 
 DISK_CHECK_S = 1.0
 """Wall seconds between two looks at the free disk space."""
-STOP_TIMEOUT_S = 2.0
-"""How long the run waits for the shaker to confirm the stop (the nodes are stopped anyway)."""
+STOP_TIMEOUT_S = 5.0
+"""How long the run waits for the shaker to confirm the stop (the nodes are stopped anyway); 2 s was too short
+for a simulated shaker on a loaded machine."""
 
 
 class InterlockWatch:

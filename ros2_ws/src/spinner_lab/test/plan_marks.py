@@ -1,5 +1,7 @@
-"""The plan-event marks a plan's recording holds (``/plan/events``, JSON), read with the mcap reader."""
+"""What the plan tests read back: the plan-event marks a plan's recording holds (``/plan/events``, JSON, read
+with the mcap reader) and its results table."""
 
+import csv
 import json
 from pathlib import Path
 
@@ -15,3 +17,11 @@ def read_marks(bag_dir: Path) -> list[dict]:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             out += [json.loads(m.data) for *_, m in reader.iter_decoded_messages(topics=["/plan/events"])]
     return out
+
+
+def read_results(path: Path) -> list[dict]:
+    """The rows of a plan's ``results.csv`` (none while it does not exist yet)."""
+    if not path.is_file():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))

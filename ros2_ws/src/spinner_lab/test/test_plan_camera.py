@@ -5,14 +5,13 @@ takes spinner 2 out of the camera's view: the tracker has it LOST, the plan is s
 lasts longer than the limit, with the first step's result kept.
 """
 
-import csv
 import subprocess
 import time
 
 import pytest
 import rclpy
 import yaml
-from plan_marks import read_marks
+from plan_marks import read_marks, read_results
 from spinner_lab.plans import plan_file
 from spinner_lab.plans.model_reference import sweep_mean_phase
 
@@ -46,13 +45,6 @@ def _move_spinner_2(x_mm: float, domain_id: int) -> None:
         context.try_shutdown()
 
 
-def _rows(path):
-    if not path.is_file():
-        return []
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
 @pytest.fixture(scope="module")
 def camera_plan(tmp_path_factory):
     """The plan run: step1 measured, then spinner 2 taken away in step2."""
@@ -72,7 +64,7 @@ def camera_plan(tmp_path_factory):
                             stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 300
-        while not _rows(out / "results.csv") and time.monotonic() < deadline and proc.poll() is None:
+        while not read_results(out / "results.csv") and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.2)
         assert proc.poll() is None, proc.communicate()[1][-3000:]
         _move_spinner_2(300.0, yaml.safe_load((out / "attempt_1" / "graph.yaml").read_text())["domain_id"])
@@ -86,7 +78,7 @@ def camera_plan(tmp_path_factory):
 
 def test_a_camera_step_matches_the_model_sweep(camera_plan):
     cfg, out = camera_plan["cfg"], camera_plan["out"]
-    rows = _rows(out / "results.csv")
+    rows = read_results(out / "results.csv")
     assert [r["label"] for r in rows] == ["step1"], camera_plan["done"][2][-3000:]
     row, step = rows[0], cfg.steps[0]
     assert row["settled"] == "True" and float(row["revolutions"]) >= 6.0

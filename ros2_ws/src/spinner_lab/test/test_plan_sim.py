@@ -11,7 +11,6 @@ the results table, the event stream and the summary picture with the model's cur
 (7 points) is bench/bench_plan_fig3b.py.
 """
 
-import csv
 import json
 import math
 import signal
@@ -22,7 +21,7 @@ import time
 import pytest
 import rclpy
 import yaml
-from plan_marks import read_marks
+from plan_marks import read_marks, read_results
 from spinner_lab.plans import plan_file
 from spinner_lab.plans.model_reference import sweep_mean_phase
 from spinner_lab.plans.pictures import step_samples
@@ -91,13 +90,6 @@ def _start(args, session, timeout_s=60.0):
     raise AssertionError(f"no graph.yaml in {session}: {proc.communicate()[1][-3000:]}")
 
 
-def _rows(path):
-    if not path.is_file():
-        return []
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
 @pytest.fixture(scope="module")
 def plan_run(tmp_path_factory):
     """The plan, its first attempt (FAULT in step1, SIGTERM in step2) and the resumed one; their outputs."""
@@ -115,7 +107,7 @@ def plan_run(tmp_path_factory):
     proc, operator = _start(["plan", str(path), "--out", str(out)], out / "attempt_1")
     try:
         deadline = time.monotonic() + 240
-        while len(_rows(results)) < 1 and time.monotonic() < deadline and proc.poll() is None:
+        while len(read_results(results)) < 1 and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.2)
         time.sleep(1.0)  # into the second step
         proc.send_signal(signal.SIGTERM)
@@ -125,7 +117,7 @@ def plan_run(tmp_path_factory):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    first_rows = _rows(results)
+    first_rows = read_results(results)
     again, second_operator = _start(["plan", "--resume", str(out)], out / "attempt_2")  # the fault recurs in it
     try:
         resumed = subprocess.CompletedProcess(again.args, 0, *again.communicate(timeout=400))
@@ -150,7 +142,7 @@ def test_a_plan_killed_mid_step_is_finished_by_resume_with_every_step_done_once(
     resumed = plan_run["resumed"]
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert resumed.stdout.strip().splitlines()[-1] == str(out)
-    assert [r["label"] for r in _rows(out / "results.csv")] == ["step1", "step2"]
+    assert [r["label"] for r in read_results(out / "results.csv")] == ["step1", "step2"]
     second = [(m["event"], m.get("label")) for m in read_marks(out / "attempt_2" / "bag")]
     assert [x for x in second if x[0] == "step_end"] == [("step_end", "step2")]
     assert ("step_start", "step1") not in second
@@ -177,7 +169,7 @@ def test_a_shaker_fault_suspends_the_plan_until_cleared_then_the_step_is_redone(
 
 def test_fig3b_points_match_the_model_sweep_and_each_step_is_in_the_recording(plan_run):
     out, cfg = plan_run["out"], plan_run["cfg"]
-    rows = _rows(out / "results.csv")
+    rows = read_results(out / "results.csv")
     assert [r["label"] for r in rows] == [s["label"] for s in cfg.steps]
     for row, step in zip(rows, cfg.steps, strict=True):
         assert row["settled"] == "True" and float(row["revolutions"]) >= 6.0

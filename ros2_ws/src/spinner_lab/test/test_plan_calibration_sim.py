@@ -15,7 +15,9 @@ from mcap_ros2.decoder import DecoderFactory
 from spinner_lab import run_config
 from spinner_lab.plans import plan_file
 
-pytestmark = pytest.mark.integration  # a plan's whole graph: node processes over DDS
+# a plan's whole graph: node processes over DDS; alone: the decay's frames are counted, and with another test's
+# graph beside it (CI, two at a time) the plan's node got fewer than 8 of a decay's ~37
+pytestmark = [pytest.mark.integration, pytest.mark.alone]
 
 TAU_NU_S = 0.41
 EXPONENT = 1.5

@@ -197,7 +197,7 @@ def test_a_hardware_run_on_the_emulated_daq_and_camera_preflights_holds_tracks_a
     assert len(held) > 60 / 0.05 * 0.95  # 0.05 s blocks: the 60 s hold, all published
     assert abs(np.mean(hold_error)) < 0.005  # the sim backend's node test: measured mean within 0.5 %
     # the sim backend's controller test: true within 0.1 % (1 block queued); with 8 blocks (0.4 s) queued here the
-    # correction reaches the plant later: up to 0.123 % at the hold's start measured (1 run of 4), 0.005 % at its end
+    # correction reaches the plant later: up to 0.123 % at the hold's start measured (1 run of 5), 0.005 % at its end
     assert np.max(np.abs(true_error)) < 1.5e-3
 
     rendered = read_records(rig_dir / "frames.csv")

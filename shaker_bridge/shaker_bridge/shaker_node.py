@@ -238,8 +238,11 @@ class ShakerNode(Node):
         """A supervisor's heartbeat: keeps the drive alive; the first one starts it if asked to."""
         if self._awaiting_heartbeat:
             self._awaiting_heartbeat = False
-            ok, reason = self._command(lambda: self.controller.set_drive(
-                self.v["frequency_hz"], self.v["gamma_g"], self.v["ramp_g_s"]))
+            try:
+                ok, reason = self._command(lambda: self.controller.set_drive(
+                    self.v["frequency_hz"], self.v["gamma_g"], self.v["ramp_g_s"]))
+            except RuntimeError as exc:  # the drive stays at rest
+                ok, reason = False, f"not applied: {exc}"
             (self.get_logger().info if ok else self.get_logger().error)(f"first heartbeat: set point {reason}")
         t_s = None
         if self._clock_start_ns is not None:  # sim backend: the sample clock follows the node clock

@@ -30,6 +30,7 @@ import argparse
 import ctypes
 import fcntl
 import signal
+import subprocess
 import sys
 import threading
 import time
@@ -332,6 +333,19 @@ class FakeSpinnerCamera:
         if self._lock_file is not None:
             self._lock_file.close()
             self._lock_file = None
+
+
+def start_camera_process(cwd: Path, serial: str, *extra: str) -> subprocess.Popen:
+    """This script with ``--scene scene.yaml --serial SERIAL EXTRA...`` in ``cwd`` (a session of its own), returned
+    once it reports ready (AssertionError with its error output otherwise)."""
+    proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--scene", "scene.yaml", "--serial", serial,
+                             *extra], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    if not proc.stdout.readline().startswith(f"ready 127.0.0.1 {serial}"):
+        proc.kill()
+        _, err = proc.communicate()
+        raise AssertionError(f"the emulated camera {serial} did not start: {err}")
+    return proc
 
 
 def write_records(path: Path, camera: FakeSpinnerCamera) -> None:

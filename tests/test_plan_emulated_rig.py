@@ -15,12 +15,11 @@ import json
 import math
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
-from emulated_camera import require_aravis
+from emulated_camera import require_aravis, start_camera_process
 from emulated_daq import emulator_env
 from rosproc import stop
 from shaker_bridge.backends.sim import SimBackend
@@ -99,11 +98,8 @@ def test_the_same_plan_runs_on_the_emulated_rig_with_only_the_rig_name_changed(t
     assert changed == [("  rig: sim-rig.yaml", "  rig: rig.yaml")]
     (tmp_path / "plan.yaml").write_text(hw_text)
 
-    camera = subprocess.Popen([sys.executable, str(Path(__file__).parent / "emulated_camera.py"), "--scene",
-                               "scene.yaml", "--serial", "PLANCAM1"], cwd=tmp_path, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True, start_new_session=True)
+    camera = start_camera_process(tmp_path, "PLANCAM1")
     try:
-        assert camera.stdout.readline().startswith("ready 127.0.0.1 PLANCAM1"), camera.stderr.read()
         calibrated = _lab(tmp_path, {}, "calibrate-camera", "--source", "aravis:127.0.0.1", "--frame-rate-hz",
                           str(FPS), "--frames", "2", "--spinner", "main,+1,-14,0", "--spinner", "main,+1,14,0",
                           "--out", "camera_calibration.yaml")

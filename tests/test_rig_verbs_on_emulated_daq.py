@@ -6,14 +6,12 @@ from __future__ import annotations
 import os
 import re
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from emulated_camera import read_records, require_aravis
+from emulated_camera import read_records, require_aravis, start_camera_process
 from emulated_daq import emulator_env, read_output_log
 from probe import Probe
 from rosproc import stop
@@ -152,11 +150,8 @@ def test_a_hardware_run_on_the_emulated_daq_and_camera_preflights_holds_tracks_a
     scene = {"camera": CAMERA, "style": {"seed": 4}, "model": {"drive": DRIVE},
              "spinners": [{"design": "main", "chirality": 1, **s} for s in SCENE_SPINNERS]}
     (rig_dir / "scene.yaml").write_text(yaml.safe_dump(scene))
-    camera = subprocess.Popen([sys.executable, str(Path(__file__).parent / "emulated_camera.py"), "--scene",
-                               "scene.yaml", "--serial", "RIGCAM01", "--records", "frames.csv"], cwd=rig_dir,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    camera = start_camera_process(rig_dir, "RIGCAM01", "--records", "frames.csv")
     try:
-        assert camera.stdout.readline().startswith("ready 127.0.0.1 RIGCAM01"), camera.stderr.read()
         calibrated = _lab(rig_dir, {}, "calibrate-camera", "--source", "aravis:127.0.0.1", "--frame-rate-hz",
                           str(CAMERA_FPS), "--frames", "3", "--spinner", "main,+1,-14,0", "--spinner", "main,+1,14,0",
                           "--out", "camera_calibration.yaml")

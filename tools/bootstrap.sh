@@ -112,6 +112,15 @@ if [ ! -f "$WS/install/.bootstrap_stamp" ] || [ "$(cat "$WS/install/.bootstrap_s
   ) || fail "colcon build failed (full log: ros2_ws/log/bootstrap_colcon.log)"
   echo "$ws_hash" > "$WS/install/.bootstrap_stamp"
 fi
+step="numba cache"
+# The model's compiled functions, for this CPU and for the two foreign targets the numeric tests also run
+# on (tools/run_tests.sh): compiled once here instead of by the first test or run (~60 s each).
+nb_hash="$(hash_of "$ROOT/spinner_sim/spinner_sim/fast_map.py" "$ROOT/spinner_sim/spinner_sim/fast_torques.py")-$req_hash"
+if [ ! -f "$WS/install/.numba_stamp" ] || [ "$(cat "$WS/install/.numba_stamp")" != "$nb_hash" ]; then
+  echo "bootstrap: compiling the model's numba functions (host CPU, generic x86-64, haswell)"
+  "$VENV/bin/python" "$ROOT/tools/warm_numba.py" host generic haswell || fail "tools/warm_numba.py failed"
+  echo "$nb_hash" > "$WS/install/.numba_stamp"
+fi
 step="sound-card test packages (optional)"
 # JACK (dummy driver) and PortAudio: the sound-card DAQ backend's test (tests/test_hardware_sound_card.py).
 sound_missing=()

@@ -100,17 +100,48 @@ def test_full_trajectories_with_maps_follow_the_direct_sums_within_1e_6_rad(thet
     assert np.max(np.abs(mapped.phi_rad - direct.phi_rad)) < 1e-6
 
 
+def _rounding_spread(model, p, t_eval):
+    """How far the reference moves when its initial angles move by a rounding-sized amount (rad, rad/s).
+
+    The largest change of theta and omega over the samples when either initial angle moves by 1e-13 or
+    1e-12 rad (~10-100 ulp of the ~100 rad the angles reach): what the flow and the step-size controller
+    make of a rounding difference, on this CPU, in this run.
+    """
+    y0 = model.initial_state()
+    base = model._solve_ivp(p, model.rhs, y0, p.integrator.t_end_s, t_eval)
+    spread_theta = spread_omega = 0.0
+    for k in range(2):
+        for delta in (1e-13, 1e-12):
+            y = y0.copy()
+            y[k] += delta
+            moved = model._solve_ivp(p, model.rhs, y, p.integrator.t_end_s, t_eval)
+            spread_theta = max(spread_theta, np.abs(moved.theta_rad - base.theta_rad).max())
+            spread_omega = max(spread_omega, np.abs(moved.omega_rad_s - base.omega_rad_s).max())
+    return base, spread_theta, spread_omega
+
+
 @pytest.mark.parametrize(("theta0", "speeds"), [((0.0, 0.2), None), ((0.0, 0.0), (0.19, 0.15))])
 def test_compiled_rk45_takes_the_steps_of_solve_ivp_on_the_same_right_hand_side(theta0, speeds):
+    """The compiled integrator is scipy's RK45 transcribed: the same steps, the same numbers up to rounding.
+
+    Only the order of floating-point sums differs (numba's loops against numpy's and OpenBLAS's kernels,
+    which differ between CPUs), so the claim on the numbers is: (1) over the first 10 s, before the flow
+    amplifies anything, they agree to rounding (measured 1e-14 rad); (2) over the whole run they differ
+    by no more than 10x what the reference itself makes of a rounding-sized change of its initial angles
+    (:func:`_rounding_spread`). In the drifting case the flow amplifies a 1e-14 rad change to ~1e-5 rad
+    over 660 s (measured here: the two paths differ by 1e-6 to 1e-5 rad depending on the CPU target), so
+    a fixed bound such as 1e-6 rad holds on one CPU's rounding only. A transcription error would change
+    the evaluation count and the samples by the integrator's own error (rtol 1e-3: ~0.1 rad here).
+    """
     p = pair_params(BASE, 28.0, theta0, speeds, revolutions=20)
     model = SpinnerModel(p, torques="map")
     compiled = model.simulate()
-    reference = model._solve_ivp(p, model.rhs, model.initial_state(), p.integrator.t_end_s, compiled.t_s)
+    reference, spread_theta, spread_omega = _rounding_spread(model, p, compiled.t_s)
     assert compiled.nfev == reference.nfev  # the same accepted and rejected steps
-    # the same numbers up to the order of floating-point sums, whose rounding the step-size controller
-    # amplifies over the ~1000 steps (to ~5e-8 rad and rad/s here)
-    assert np.abs(compiled.theta_rad - reference.theta_rad).max() < 1e-6
-    assert np.abs(compiled.omega_rad_s - reference.omega_rad_s).max() < 1e-6
+    early = compiled.t_s <= 10.0
+    assert np.abs(compiled.theta_rad[early] - reference.theta_rad[early]).max() < 1e-12
+    assert np.abs(compiled.theta_rad - reference.theta_rad).max() <= 10 * spread_theta + 1e-12
+    assert np.abs(compiled.omega_rad_s - reference.omega_rad_s).max() <= 10 * spread_omega + 1e-12
 
 
 def test_compiled_rk45_respects_max_step_and_custom_samples():

@@ -164,6 +164,10 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     image not). A ValueError from the factory (bad parameters) is
     logged as a configuration error and gives exit code 2.
 
+    Every publisher the node made is counted (:func:`count_publications`); the counts are logged
+    at the end, one line ``published messages: {topic: n, ...}``, so that a test can hold a
+    recording against what was actually published.
+
     Started by a run's supervisor (:mod:`spinner_common.lifeline`), the node also ends
     when the supervisor dies: SIGTERM from the kernel, or its own check of the parent
     pid in every spin slice; an orphan that does not finish its clean shutdown within
@@ -199,6 +203,7 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     except KeyboardInterrupt:
         rclpy.try_shutdown()
         return 0
+    published = count_publications(node)
     try:
         # spin in short slices: a signal is only handled when Python regains control, and with
         # use_sim_time a stopped clock would otherwise leave the executor waiting forever
@@ -219,6 +224,26 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
         close = getattr(node, "close", None)
         if callable(close):
             close()
+        rclpy.logging.get_logger(logger_name).info(f"{PUBLISHED_LOG_PREFIX}{dict(sorted(published.items()))}")
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+PUBLISHED_LOG_PREFIX = "published messages: "
+"""The start of :func:`run_node`'s last log line; the rest is a Python dict {topic: messages published}."""
+
+
+def count_publications(node: Node) -> dict[str, int]:
+    """Count the messages each publisher the node has now publishes: {resolved topic: n}, updated in place."""
+    counts: dict[str, int] = {}
+    for pub in list(node.publishers):
+        topic = pub.topic_name
+        counts.setdefault(topic, 0)
+
+        def counted(msg, _publish=pub.publish, _topic=topic) -> None:
+            _publish(msg)
+            counts[_topic] += 1
+
+        pub.publish = counted
+    return counts

@@ -40,6 +40,13 @@ PARAMS = [
     ParamSpec("max_frames_ahead", 0, "camera mode: frames published and not yet measured on spinners/state that "
               "hold the simulated clock (no frame is lost to a slow tracker; 0: never hold)", 0, 1000),
     ParamSpec("pace_timeout_s", 5.0, "wall seconds a held clock waits for a measurement before going on", 0.1, 600.0),
+    ParamSpec("recorder_window_s", 0.0, "simulated seconds the clock may run ahead of the last /clock the recorder "
+              "has written (recorder/progress): back-pressure, so that a run records every message at any "
+              "real-time factor and load; 0: no back-pressure", 0.0, 3600.0),
+    ParamSpec("recorder_timeout_s", 10.0, "wall seconds a clock held for the recorder waits for its progress before "
+              "going on (counted in diagnostics)", 0.1, 600.0),
+    ParamSpec("hold_at_s", 0.0, "simulated time at which the clock stops (a run's end: the run stops its nodes once "
+              "everything is recorded); 0: never", 0.0, 1e9),
     ParamSpec("clock_step_s", 0.05, "simulated time between clock messages and model steps, s", 0.001, 1.0),
     ParamSpec("frame_rate_hz", 3.0, "camera frame rate (model mode: state rate), Hz", 0.01, 200.0),
     ParamSpec("width_px", 1280, "rendered frame width, px", 16, 8192),

@@ -11,7 +11,10 @@ subscribes ``shaker/state``; service ``sim/reset``. All model and rendering logi
 Time: simulated time starts at the wall-clock time the node started (so recordings
 carry real dates) and advances ``real_time_factor`` times as fast as the wall
 clock, or slower: with ``max_frames_ahead`` the clock is held while that many frames
-wait for their measurement on ``spinners/state`` (:mod:`spinner_sim.pacing`). A rendered
+wait for their measurement on ``spinners/state`` (:mod:`spinner_sim.pacing`), and with
+``recorder_window_s`` while it is that far ahead of the last ``/clock`` the recorder has
+written (``recorder/progress``): in simulation time is ours, so nothing is lost to a slow
+tracker or recorder. ``hold_at_s`` stops the clock at a run's end. A rendered
 frame, its camera_info and its ground truth share one stamp: the exposure time.
 """
 
@@ -44,7 +47,7 @@ from spinner_common.node_utils import (
 )
 from std_msgs.msg import Header
 
-from spinner_interfaces.msg import ShakerState, SpinnerState, SpinnerStateArray
+from spinner_interfaces.msg import RecorderProgress, ShakerState, SpinnerState, SpinnerStateArray
 from spinner_interfaces.srv import ResetSim
 
 from .node_params import LIVE_PARAMS, PARAMS, camera_realism, rig_params
@@ -88,6 +91,12 @@ class SimNode(Node):
         if self.pacer.max_ahead:
             self.create_subscription(SpinnerStateArray, "spinners/state",
                                      lambda m: self.pacer.measured(stamp_to_ns(m.header.stamp)), DATA_QOS_DEPTH)
+        self.recorded_s = 0.0
+        """Simulated time of the last /clock the recorder has written (its back-pressure)."""
+        self.recorder_seen_wall = time.monotonic()
+        self.recorder_holds = self.recorder_timeouts = 0
+        if self.v["recorder_window_s"] > 0:
+            self.create_subscription(RecorderProgress, "recorder/progress", self.on_recorder_progress, 10)
         self.create_service(ResetSim, "sim/reset", self.on_reset)
         self.t0_ns = (time.time_ns() // 1_000_000_000) * 1_000_000_000
         self.frame_index = 0
@@ -142,6 +151,26 @@ class SimNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f"ignoring shaker/state: {exc}")
 
+    def on_recorder_progress(self, msg: RecorderProgress) -> None:
+        ns = msg.clock_written.sec * 1_000_000_000 + msg.clock_written.nanosec
+        if ns:
+            self.recorded_s = max(self.recorded_s, (ns - self.t0_ns) / 1e9)
+        self.recorder_seen_wall = time.monotonic()
+
+    def _held_for_recorder(self, t_next: float) -> bool:
+        """Whether ``t_next`` is too far ahead of what the recorder has written (wait for its progress, up to
+        ``recorder_timeout_s`` of wall time without any)."""
+        window = self.v["recorder_window_s"]
+        if window <= 0 or t_next <= self.recorded_s + window:
+            return False
+        if time.monotonic() - self.recorder_seen_wall > self.v["recorder_timeout_s"]:
+            self.recorder_timeouts += 1
+            self.recorder_seen_wall = time.monotonic()
+            self.get_logger().warn(f"no recorder progress for {self.v['recorder_timeout_s']} s: going on")
+            return False
+        self.recorder_holds += 1
+        return True
+
     def on_reset(self, req: ResetSim.Request, resp: ResetSim.Response) -> ResetSim.Response:
         try:
             self.rig.reset(np.asarray(req.theta_rad), np.asarray(req.omega_rad_s), bool(req.restart_time))
@@ -190,8 +219,12 @@ class SimNode(Node):
         step = self.v["clock_step_s"]
         frame_period = 1.0 / self.v["frame_rate_hz"]
         budget_end = time.monotonic() + 0.05  # stay responsive: at most 50 ms of work per tick
+        hold_at = self.v["hold_at_s"]
         while self.sim_target_s + step <= target and time.monotonic() < budget_end:
             t_next = self.sim_target_s + step
+            if (hold_at > 0 and t_next > hold_at + 1e-9) or self._held_for_recorder(t_next):
+                self.wall_start = time.monotonic() - self.sim_target_s / self.v["real_time_factor"]
+                return
             while (next_frame_t := self.frame_index * frame_period) <= t_next:  # frames may come faster than steps
                 if not self.pacer.may_publish(time.monotonic()):  # held: the pacing restarts from here
                     self.wall_start = time.monotonic() - self.sim_target_s / self.v["real_time_factor"]
@@ -257,6 +290,8 @@ class SimNode(Node):
             "behind_real_time_factor_s": f"{lag:.3f}",
             "frames_in_flight": self.pacer.in_flight, "clock_holds": self.pacer.holds,
             "clock_hold_timeouts": self.pacer.timeouts,
+            "recorder_holds": self.recorder_holds, "recorder_hold_timeouts": self.recorder_timeouts,
+            "recorded_s": f"{self.recorded_s:.3f}",
             "render_ms_mean": f"{1e3 * float(np.mean(renders)):.2f}" if renders else "n/a",
         }
         msg = "running" if level == DIAG_OK else f"falling behind by {lag:.1f} simulated s"

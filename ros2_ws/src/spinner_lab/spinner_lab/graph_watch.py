@@ -7,6 +7,8 @@ lists the nodes it finds, for :func:`spinner_lab.isolation.choose_graph`.
 
 - progress: the simulated time from ``/clock``; on hardware the wall clock from the shaker's first
   ``shaker/state`` (its DAQ runs: the nodes' start-up does not eat the hold);
+- in simulation, the recorder's ``recorder/progress``: :meth:`RunMonitor.wait_recorded` tells when
+  everything published up to the clock's end is in the session (the run's drain before its stop);
 - the shaker heartbeat: ``shaker/heartbeat`` (std_msgs/Empty) every
   :data:`HEARTBEAT_PERIOD_S` from a thread, for as long as the supervisor's main
   loop has run within :data:`LIVENESS_S` (or the run is stopping), so that a dead
@@ -38,8 +40,15 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from spinner_common.node_utils import DIAG_ERROR, DIAG_OK, diagnostic_status, ns_to_stamp
 from std_msgs.msg import Empty, Header
 
-from spinner_interfaces.msg import ShakerState
-from spinner_lab.isolation import ForeignPublisher, RunGraph, SeenNode, ros_environment
+from spinner_interfaces.msg import RecorderProgress, ShakerState
+from spinner_lab.isolation import (
+    MONITOR_NODE,
+    ForeignPublisher,
+    RunGraph,
+    SeenNode,
+    participants_here,
+    ros_environment,
+)
 
 PROBE_NODE = "spinner_lab_domain_probe"
 PROBE_S = 3.0
@@ -52,7 +61,6 @@ PROBE_NAMES_S = 2.0
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 """What rmw reports as the node of an endpoint whose node is not known (yet, or not a ROS node)."""
 
-MONITOR_NODE = "run_supervisor"
 HEARTBEAT_PERIOD_S = 0.05
 """Wall seconds between two shaker heartbeats."""
 
@@ -60,6 +68,8 @@ LIVENESS_S = 1.0
 """The heartbeat stops when the supervisor's main loop has not run for this long (wall s)."""
 
 INFRASTRUCTURE_TOPICS = frozenset({"/rosout", "/parameter_events"})
+WALL_CLOCK_TOPICS = INFRASTRUCTURE_TOPICS | {"/diagnostics", "/shaker/heartbeat"}
+"""Topics published on the wall clock's beat even while a simulated clock holds."""
 
 
 def _init_context(domain_id: int) -> Context:
@@ -75,7 +85,11 @@ def probe_domain(graph: RunGraph, duration_s: float | None = None) -> list[SeenN
 
     A publisher whose node has not been named yet (node names travel apart from endpoints)
     counts as seen too; once anything shows, the names get up to :data:`PROBE_NAMES_S` more.
+    With localhost discovery, a domain on which no participant of this machine has its port bound
+    (:func:`spinner_lab.isolation.participants_here`) is empty at once: nothing to wait for.
     """
+    if graph.discovery_range == "localhost" and not graph.static_peers and participants_here(graph.domain_id) == 0:
+        return []
     with ros_environment(graph):  # the discovery range and peers are read at init
         context = _init_context(graph.domain_id)
     node = rclpy.create_node(PROBE_NODE, context=context, enable_rosout=False, start_parameter_services=False)
@@ -146,9 +160,14 @@ class RunMonitor:
         self.node = rclpy.create_node(MONITOR_NODE, context=self._context)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
+        self._progress: RecorderProgress | None = None
+        self._progress_data: tuple = ()
+        self._progress_changed = time.monotonic()
         if sim:
-            self.node.create_subscription(ClockMsg, "/clock", self._on_clock,  # depth 1: the latest, never a backlog
-                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+            # depth 1: the latest, never a backlog; reliable: the first message, from which progress counts
+            self.node.create_subscription(ClockMsg, "/clock", self._on_clock,
+                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+            self.node.create_subscription(RecorderProgress, "recorder/progress", self._on_progress, 10)
         else:
             self._state_sub = self.node.create_subscription(ShakerState, "shaker/state", self._on_shaker_state, 10)
         self._diag = self.node.create_publisher(DiagnosticArray, "diagnostics", 10)
@@ -171,6 +190,30 @@ class RunMonitor:
         if self._first_ns is None:
             self._first_ns = ns
         self._last_ns = ns
+
+    def _on_progress(self, msg: RecorderProgress) -> None:
+        """Keep the latest progress; note when the recording of the simulated data last grew (the diagnostics,
+        logs and parameter events of the nodes go on with the wall clock: they do not count)."""
+        data = (msg.clock_written.sec, msg.clock_written.nanosec,
+                *((t, n) for t, n in zip(msg.topics, msg.written, strict=True) if t not in WALL_CLOCK_TOPICS))
+        if self._progress is None or data != self._progress_data:
+            self._progress_changed = time.monotonic()
+        self._progress, self._progress_data = msg, data
+
+    def wait_recorded(self, timeout_s: float, quiet_s: float = 0.3) -> bool:
+        """Simulation, the clock stopped: spin until the recorder has written the last ``/clock`` seen, has nothing
+        queued, and has written nothing new for ``quiet_s`` (the last measurements and shaker states of that
+        clock are in); False after ``timeout_s`` (wall s)."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            self.elapsed_s()
+            p = self._progress
+            if p is None or self._last_ns is None:
+                continue
+            written_ns = p.clock_written.sec * 1_000_000_000 + p.clock_written.nanosec
+            if written_ns >= self._last_ns and p.queued == 0 and time.monotonic() - self._progress_changed >= quiet_s:
+                return True
+        return False
 
     def elapsed_s(self, timeout_s: float = 0.05) -> float | None:
         """Spin once; run time elapsed, s (None until the simulated clock has started, or on hardware the shaker

@@ -50,6 +50,9 @@ LAB_TOPICS = ("shaker/state", "shaker/accel", "shaker/heartbeat", "camera/image_
 """Topics (in any namespace) whose publisher makes a node part of a lab graph."""
 
 LAB_SERVICES = ("shaker/set_drive", "shaker/stop", "sim/reset")
+
+MONITOR_NODE = "run_supervisor"
+"""The node of a run's own process on its graph (:class:`spinner_lab.graph_watch.RunMonitor`)."""
 """Services (in any namespace) whose server makes a node part of a lab graph."""
 
 
@@ -112,6 +115,30 @@ class ForeignPublisher:
     def describe(self) -> str:
         """``topic from node``, or ``a second node /name`` for a name taken twice."""
         return f"a second node {self.node}" if self.topic == "*" else f"{self.topic} from {self.node}"
+
+
+RTPS_PORT_BASE, RTPS_DOMAIN_GAIN, RTPS_PARTICIPANT_GAIN, RTPS_MAX_PARTICIPANTS = 7400, 250, 2, 120
+"""The RTPS well-known ports (OMG DDSI-RTPS 2.x, section 9.6.1.1; Fast DDS and Cyclone DDS follow them): participant
+i of domain d listens on UDP 7400 + 250 d + 10 + 2 i (discovery) and + 11 + 2 i (data), i < 120 per host."""
+
+
+def participants_here(domain_id: int) -> int | None:
+    """How many DDS participants of ``domain_id`` have their discovery port bound on this machine (None: unknown).
+
+    Read from the kernel's socket tables (``/proc/net/udp``, ``udp6``), no DDS involved: a domain with none
+    is empty as far as localhost discovery reaches, known at once instead of after a discovery timeout.
+    """
+    first = RTPS_PORT_BASE + RTPS_DOMAIN_GAIN * domain_id + 10
+    wanted = range(first, first + RTPS_PARTICIPANT_GAIN * RTPS_MAX_PARTICIPANTS, RTPS_PARTICIPANT_GAIN)
+    bound = set()
+    try:
+        for table in ("/proc/net/udp", "/proc/net/udp6"):
+            with open(table) as f:
+                next(f, None)
+                bound.update(int(line.split()[1].rsplit(":", 1)[1], 16) for line in f if line.strip())
+    except (OSError, ValueError, IndexError):
+        return None
+    return sum(1 for port in wanted if port in bound)
 
 
 Probe = Callable[["RunGraph"], list[SeenNode]]

@@ -5,7 +5,10 @@ Topics are discovered by polling the graph; each subscription's QoS is adapted t
 its publishers as rosbag2 does. log_time = receive time (node clock time with
 use_sim_time), publish_time = the source timestamp. Drops (the writer more than
 ``--max-queue-s`` behind, DDS message-lost events) are counted per topic, published on
-``diagnostics`` at 1 Hz and stored in metadata.yaml ``custom_data``. The session
+``diagnostics`` at 1 Hz and stored in metadata.yaml ``custom_data``. With simulated time the recorder
+also publishes ``recorder/progress`` (spinner_interfaces/RecorderProgress: the latest ``/clock`` it has
+written, and its messages written per topic), on which the simulator holds its clock (back-pressure)
+and the run waits for the recording to be complete before it stops the nodes. The session
 directory holds the recorder's lock while it records. Stops cleanly on SIGINT/SIGTERM; stops with a
 clear error (exit code 1) when writing fails, leaving a recoverable file.
 """
@@ -16,6 +19,8 @@ import argparse
 import importlib
 import json
 import re
+import signal
+import struct
 import sys
 import time
 from pathlib import Path
@@ -28,9 +33,11 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from spinner_common.lifeline import die_with_supervisor
 from spinner_common.node_utils import split_ros_args
 
+from spinner_interfaces.msg import RecorderProgress
 from spinner_lab import __version__
 from spinner_lab.ros_qos import from_rclpy, to_rclpy
 from spinner_lab.session import RUN_RECORD, QueuedWriter, SessionWriter, TopicInfo, adapt_subscription_qos
@@ -39,6 +46,10 @@ from spinner_lab.session.schema import message_definition, type_hash
 from spinner_lab.session_options import add_recorder_arguments
 
 NODE_NAME = "recorder"
+
+PROGRESS_TOPIC = "recorder/progress"
+PROGRESS_PERIOD_S = 0.01
+"""Wall seconds between two checks for progress to publish (it is published only when it changed)."""
 
 MARKS_TOPIC = "/plan/events"
 """The plan's marks (std_msgs/String, one JSON object each); a mark holding ``mcap_metadata: {name, data}``
@@ -76,11 +87,25 @@ def compile_excludes(patterns: list[str]) -> list[re.Pattern]:
     return compiled
 
 
+class ClockWritten:
+    """The latest ``/clock`` the session writer has written (ns of simulated time; 0 before the first)."""
+
+    def __init__(self) -> None:
+        self.ns = 0
+
+    def on_written(self, topic: str, data: bytes) -> None:
+        """QueuedWriter's hook (writer thread): read the stamp of a written rosgraph_msgs/Clock (raw CDR)."""
+        if topic == "/clock" and len(data) >= 12:
+            endian = "<" if data[1] & 1 else ">"  # the CDR encapsulation: 0x0001 little-, 0x0000 big-endian
+            sec, nanosec = struct.unpack_from(f"{endian}iI", data, 4)
+            self.ns = max(self.ns, sec * 1_000_000_000 + nanosec)
+
+
 class RecorderNode(Node):
     """Subscribes to the selected topics and hands raw messages to a QueuedWriter."""
 
     def __init__(self, writer: QueuedWriter, topics: list[str], exclude: list[str], depth: int,
-                 discovery_period_s: float) -> None:
+                 discovery_period_s: float, clock_written: ClockWritten | None = None) -> None:
         super().__init__(NODE_NAME)
         self._writer = writer
         # ROS parameters (e.g. from a --params-file) override the command-line lists when set
@@ -97,6 +122,11 @@ class RecorderNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(discovery_period_s, self._discover, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self._clock_written = clock_written
+        self._last_progress: tuple | None = None
+        if self._use_sim_time and clock_written is not None:
+            self._progress_pub = self.create_publisher(RecorderProgress, PROGRESS_TOPIC, 10)
+            self.create_timer(PROGRESS_PERIOD_S, self._publish_progress, clock=steady)
         self._discover()
 
     def _string_list_parameter(self, name: str, default: list[str]) -> list[str]:
@@ -107,6 +137,8 @@ class RecorderNode(Node):
         return topic if topic.startswith("/") else self.resolve_topic_name(topic)
 
     def _wants(self, topic: str) -> bool:
+        if topic == self._absolute(PROGRESS_TOPIC):
+            return False  # its own bookkeeping: recording it would change what it reports
         if self._wanted:
             return topic in self._wanted
         return not any(e.search(topic) for e in self._exclude)
@@ -160,6 +192,19 @@ class RecorderNode(Node):
         )
         self.get_logger().info(f"recording {topic} [{type_name}] {qos.reliability.name}/{qos.durability.name}")
 
+    def _publish_progress(self) -> None:
+        """Publish what has been written, when it changed (the simulator's back-pressure, the run's drain)."""
+        written, queued = self._writer.written_by_topic()
+        state = (self._clock_written.ns, tuple(sorted(written.items())), queued)
+        if state == self._last_progress:
+            return
+        self._last_progress = state
+        msg = RecorderProgress(topics=[t for t, _ in state[1]], written=[n for _, n in state[1]], queued=queued,
+                               dropped=sum(self._writer.stats().dropped.values()))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.clock_written.sec, msg.clock_written.nanosec = divmod(self._clock_written.ns, 1_000_000_000)
+        self._progress_pub.publish(msg)
+
     def _publish_diagnostics(self) -> None:
         stats = self._writer.stats()
         n_dropped = sum(stats.dropped.values())
@@ -179,6 +224,21 @@ class RecorderNode(Node):
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(msg)
+
+
+DRAIN_QUIET_S = 0.2
+DRAIN_MAX_S = 2.0
+
+
+def drain(node: Node, writer: QueuedWriter) -> None:
+    """On a stop: take what DDS has already delivered, until nothing new came for :data:`DRAIN_QUIET_S`
+    (at most :data:`DRAIN_MAX_S`), so that the last messages of nodes stopped just before are kept."""
+    end = time.monotonic() + DRAIN_MAX_S
+    last, quiet_since = writer.received, time.monotonic()
+    while time.monotonic() < end and time.monotonic() - quiet_since < DRAIN_QUIET_S:
+        rclpy.spin_once(node, timeout_sec=0.02)
+        if writer.received != last:
+            last, quiet_since = writer.received, time.monotonic()
 
 
 def run_recorder(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
@@ -214,21 +274,30 @@ def run_recorder(args: argparse.Namespace, ros_args: list[str] | None = None) ->
         "recorder_parameters": yaml.safe_dump(parameters, sort_keys=True),
         "command_line": " ".join(sys.argv),
     })
-    writer = QueuedWriter(session, max_queue_s=args.max_queue_s, max_queue_bytes=max_queue_bytes)
+    clock_written = ClockWritten()
+    writer = QueuedWriter(session, max_queue_s=args.max_queue_s, max_queue_bytes=max_queue_bytes,
+                          on_written=clock_written.on_written)
     ros_args = list(ros_args or ["recorder"])
     if args.use_sim_time:
         ros_args += ["--ros-args", "-p", "use_sim_time:=true"]
-    rclpy.init(args=ros_args)
+    stop: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
-        node = RecorderNode(writer, args.topics, args.exclude, args.depth, args.discovery_period_s)
+        node = RecorderNode(writer, args.topics, args.exclude, args.depth, args.discovery_period_s, clock_written)
         node.get_logger().info(f"recording to {args.out}")
         deadline = time.monotonic() + args.duration_s if args.duration_s > 0 else float("inf")
-        while rclpy.ok() and not writer.error and time.monotonic() < deadline:
+        while rclpy.ok() and not writer.error and not stop and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
+        if stop and rclpy.ok() and not writer.error:
+            drain(node, writer)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         stats = writer.close()
         if node is not None:
             node.destroy_node()

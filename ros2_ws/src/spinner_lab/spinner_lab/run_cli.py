@@ -43,7 +43,13 @@ from spinner_lab.supervisor import Supervisor
 
 DRAIN_S = 1.0
 """Wall seconds between stopping one node and the next (sources first, recorder last), so the
-last frames still get measured and recorded."""
+last frames still get measured and recorded: on hardware, and in simulation when the recorder's
+progress did not show everything recorded (the recorder itself also takes what was delivered to it
+before it stops, ``spinner_lab.recorder.drain``)."""
+
+RECORDED_TIMEOUT_S = 5.0
+"""Wall seconds a simulated run, its clock held at the end, waits for its recorder to have written
+everything before it stops the nodes anyway (with the fixed drains)."""
 
 EXIT_INCOMPLETE = 1
 EXIT_FOREIGN_PUBLISHERS = 3
@@ -66,6 +72,13 @@ def create_unique_dir(path: Path) -> Path:
         except FileExistsError:
             continue
     raise CliError(f"cannot create a session directory next to {path}")
+
+
+def sim_param(cfg: RunConfig, name: str):
+    """The simulator's parameter ``name`` in this run: the description's, else the node's default."""
+    from spinner_sim.node_params import PARAMS
+
+    return cfg.sim_params.get(name, next(p.default for p in PARAMS if p.name == name))
 
 
 def claim_run_graph(cfg: RunConfig, note: str) -> tuple[RunGraph, DomainClaim]:
@@ -110,7 +123,8 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
 
     session.mkdir(parents=True, exist_ok=True)
     _write_session_description(session, cfg, graph, preflight)
-    specs = process_specs(cfg, session)
+    total_s = cfg.settle_s + cfg.duration_s
+    specs = process_specs(cfg, session, hold_at_s=total_s if cfg.mode == "sim" else 0.0)
     run_nodes = [spec.name for spec in specs]
     node_names = [f"/{name}" for name in [*run_nodes, MONITOR_NODE]]
     write_graph_record(session, graph, node_names)
@@ -127,7 +141,9 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     watcher = None
     status = 0
-    total_s = cfg.settle_s + cfg.duration_s
+    drain_s = DRAIN_S
+    # progress counts from the clock's first message, one step after its zero: the held clock shows total_s - step
+    end_tolerance_s = 1e-6 + (sim_param(cfg, "clock_step_s") if cfg.mode == "sim" else 0.0)
     try:
         # the supervisor's node first: its discovery overlaps the nodes' start-up, so that it sees the clock's start
         watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, cfg.record.records)
@@ -173,7 +189,10 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
                         break
                     continue
                 bar.update(max(0.0, min(round(elapsed, 1), bar.total) - bar.n))
-                if elapsed >= total_s:
+                if elapsed >= total_s - end_tolerance_s:
+                    # simulation: the clock holds at the end; stop once all of it is recorded, not after fixed waits
+                    if cfg.mode == "sim" and watcher.wait_recorded(RECORDED_TIMEOUT_S):
+                        drain_s = 0.0
                     break
         if stop_reason:
             print(f"spinner-lab run: {stop_reason[0]}; stopping every node cleanly.", file=sys.stderr)
@@ -181,7 +200,7 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
     finally:
         if watcher is not None:
             watcher.stopping = True  # the shaker keeps its heartbeat until it is stopped
-        codes = supervisor.stop_all(drain_s=DRAIN_S)
+        codes = supervisor.stop_all(drain_s=drain_s)
         if watcher is not None:
             watcher.close()
             write_graph_record(session, graph, node_names, watcher.foreign(), sorted(watcher.foreign_nodes))

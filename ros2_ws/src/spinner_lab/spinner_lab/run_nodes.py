@@ -14,13 +14,15 @@ from typing import Any
 
 import yaml
 
+from spinner_lab.isolation import MONITOR_NODE
 from spinner_lab.live.run_nodes import live_nodes
 from spinner_lab.run_config import RunConfig
 from spinner_lab.supervisor import ProcessSpec
 
-START_DELAY_S = 1.0
-"""Wall seconds the simulator waits before its clock starts (then also until the recorder
-and the tracker subscribe), so that nothing of the run is missed."""
+RECORDER_WINDOW_S = 0.5
+"""Simulated seconds a simulated run's clock may be ahead of the last /clock its recorder has written
+(``spinner_sim`` ``recorder_window_s``): the recorder's back-pressure. Ten clock steps; every data
+publisher's history (100 messages, ``spinner_common.qos``) holds far more than that."""
 
 
 def find_executable(package: str, executable: str) -> Path:
@@ -42,13 +44,14 @@ def write_params(path: Path, node_name: str, params: dict[str, Any]) -> Path:
     return path
 
 
-def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]]:
+def node_parameters(cfg: RunConfig, hold_at_s: float = 0.0) -> dict[str, tuple[str, str, dict[str, Any]]]:
     """{process name: (package, executable, parameters)} for every node of the run, in start order.
 
     The parameters are the node packages' own reading of the run description (validated in
     :func:`spinner_lab.run_config.from_dict`), plus the run's start-up orchestration. The
     recorder is first so that it sees every topic from the start; the source of the clock
-    (spinner_sim) is last.
+    (spinner_sim) is last. In simulation the clock waits for the recorder (:data:`RECORDER_WINDOW_S`)
+    when the recording has the clock, and stops at ``hold_at_s`` (simulated s, 0: never).
     """
     sim = cfg.mode == "sim"
     nodes: dict[str, tuple[str, str, dict[str, Any]]] = {}
@@ -65,7 +68,8 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
         nodes["sim"] = ("spinner_sim", "sim_node", {
             **cfg.sim_params,
             "publish_clock": True,
-            "start_delay_s": START_DELAY_S,
+            "recorder_window_s": RECORDER_WINDOW_S if cfg.record.records("/clock") else 0.0,
+            "hold_at_s": hold_at_s,
             # the recorder and the tracker must be listening before the first frame
             "wait_for_subscribers": start_subscribers(cfg),
             **({"max_frames_ahead": FRAMES_AHEAD} if cfg.measures_frames else {}),
@@ -82,7 +86,8 @@ def start_subscribers(cfg: RunConfig) -> list[str]:
     published = set(recorded) - ({"camera/image_raw/compressed"} if not cfg.sim_params.get("publish_compressed")
                                  else set())
     waits = [f"{t}@recorder" for t in recorded if t in published and cfg.record.records(f"/{t}")]
-    return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else [])
+    # the run's monitor sees the clock's first message: its progress reaches the clock's end (hold_at_s)
+    return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else []) + [f"/clock@{MONITOR_NODE}"]
 
 
 FRAMES_AHEAD = 4
@@ -134,12 +139,13 @@ def single_threaded_numerics() -> dict[str, str]:
     return {name: "1" for name in NUMERIC_THREAD_VARIABLES if name not in os.environ}
 
 
-def process_specs(cfg: RunConfig, session_dir: Path) -> list[ProcessSpec]:
-    """One ProcessSpec per node, parameter files written to ``session_dir/params``."""
+def process_specs(cfg: RunConfig, session_dir: Path, hold_at_s: float = 0.0) -> list[ProcessSpec]:
+    """One ProcessSpec per node, parameter files written to ``session_dir/params`` (``hold_at_s``: see
+    :func:`node_parameters`)."""
     specs = []
     sim_time = ["-p", "use_sim_time:=true"] if cfg.mode == "sim" else []
     executables = resolve_executables(cfg)
-    for name, (_package, _executable, params) in node_parameters(cfg).items():
+    for name, (_package, _executable, params) in node_parameters(cfg, hold_at_s).items():
         params = {**params, **supervised_parameters(name, cfg)}
         node_name = f"{name}"
         pfile = write_params(session_dir / "params" / f"{name}.yaml", node_name, params)

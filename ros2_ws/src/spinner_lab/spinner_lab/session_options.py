@@ -29,7 +29,7 @@ def add_recorder_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-queue-mb", type=float, default=1024.0,
                         help="memory cap of the writer queue (drops beyond it as well)")
     parser.add_argument("--flush-interval-s", type=float, default=0.5, help="longest time between flushes")
-    parser.add_argument("--discovery-period-s", type=float, default=0.5, help="graph poll period")
+    parser.add_argument("--discovery-period-s", type=float, default=0.1, help="graph poll period, s")
     parser.add_argument("--compression", choices=("zstd", "none"), default="zstd", help="MCAP chunk compression")
     parser.add_argument("--zstd-level", type=int, default=DEFAULT_ZSTD_LEVEL, choices=range(-7, 23), metavar="LEVEL",
                         help="zstd level, -7..22 (default %(default)s: fast; higher levels give slightly smaller "

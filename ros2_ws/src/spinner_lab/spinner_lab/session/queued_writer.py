@@ -55,7 +55,9 @@ class QueuedWriter:
     """Thread-safe front of a :class:`SessionWriter` (which it owns and closes)."""
 
     def __init__(self, writer: SessionWriter, *, max_queue_s: float = 0.5, max_queue_bytes: int = 1 << 30,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 on_written: Callable[[str, bytes], None] | None = None) -> None:
+        """``on_written(topic, data)`` is called from the writer thread after each message it wrote."""
         check_queue_bounds(max_queue_s, max_queue_bytes)
         self.writer = writer
         self._max_queue_s = max_queue_s
@@ -66,6 +68,10 @@ class QueuedWriter:
         self._queued_bytes = self._peak_queued_bytes = 0
         self._dropped: Counter[str] = Counter()
         self._written = 0
+        self._written_by_topic: Counter[str] = Counter()
+        self._queued_msgs = 0
+        self._received = 0
+        self._on_written = on_written
         self._error = ""
         self._stopping = False
         self._thread = threading.Thread(target=self._run, name="session-writer", daemon=True)
@@ -91,15 +97,23 @@ class QueuedWriter:
         size = len(data)
         now = self._clock()
         with self._cond:
+            self._received += 1
             behind = bool(self._items) and now - self._items[0][0] > self._max_queue_s
             if self._error or self._stopping or behind or self._queued_bytes + size > self._max_queue_bytes:
                 self._dropped[topic_name] += 1
                 return False
             self._queued_bytes += size
+            self._queued_msgs += 1
             self._peak_queued_bytes = max(self._peak_queued_bytes, self._queued_bytes)
             self._items.append((now, "msg", topic_name, data, log_time_ns, publish_time_ns))
             self._cond.notify()
         return True
+
+    @property
+    def received(self) -> int:
+        """Messages submitted so far (queued, dropped or written)."""
+        with self._cond:
+            return self._received
 
     def count_drop(self, topic_name: str, count: int = 1) -> None:
         """Count messages lost before they reached the recorder (e.g. reported by DDS)."""
@@ -121,6 +135,11 @@ class QueuedWriter:
                 queued_s=self._clock() - self._items[0][0] if self._items else 0.0,
                 peak_queued_bytes=self._peak_queued_bytes,
             )
+
+    def written_by_topic(self) -> tuple[dict[str, int], int]:
+        """Messages written per topic, and how many messages wait in the queue."""
+        with self._cond:
+            return dict(self._written_by_topic), self._queued_msgs
 
     def close(self, timeout_s: float = 60.0) -> WriterStats:
         """Drain the queue, finish the session (metadata.yaml) unless writing failed."""
@@ -157,10 +176,14 @@ class QueuedWriter:
                         w.write(topic_name, data, log_ns, pub_ns)
                     with self._cond:
                         self._queued_bytes -= len(data)
+                        self._queued_msgs -= 1
                         if stale:
                             self._dropped[topic_name] += 1
                         else:
                             self._written += 1
+                            self._written_by_topic[topic_name] += 1
+                    if not stale and self._on_written is not None:
+                        self._on_written(topic_name, data)
                 elif kind == "topic":
                     w.add_topic(item[2], item[3])
                 elif kind == "record":
@@ -180,5 +203,5 @@ class QueuedWriter:
                 self._error = f"writing {w.bag_dir} failed: {reason}"
                 self._stopping = True
                 self._items.clear()
-                self._queued_bytes = 0
+                self._queued_bytes = self._queued_msgs = 0
             w.abandon()

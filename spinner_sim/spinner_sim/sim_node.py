@@ -3,7 +3,8 @@
 Topics (relative names, moved by a namespace): publishes ``camera/image_raw``
 (sensor_msgs/Image mono8), ``camera/image_raw/compressed`` (PNG, optional),
 ``camera/camera_info`` (camera mode), ``spinners/state`` (model mode),
-``sim/ground_truth``, ``diagnostics`` and, when faster than real time, ``/clock``
+``sim/ground_truth``, ``diagnostics``, ``sim/clock_start`` (latched: the stamp of simulated
+t = 0) and, when faster than real time, ``/clock``
 (absolute, where rclpy's time source listens, so a namespace does not move it);
 subscribes ``shaker/state``; service ``sim/reset``. All model and rendering logic is in :mod:`spinner_sim.rig` and
 :mod:`spinner_sim.render`; this module only translates to and from ROS.
@@ -29,7 +30,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from spinner_common.image_msgs import mono8_to_image, mono8_to_png
@@ -86,6 +87,8 @@ class SimNode(Node):
         if self.v["publish_clock"]:
             self.pub_clock = self.create_publisher(ClockMsg, "/clock", QoSProfile(
                 depth=DATA_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
+        self.pub_clock_start = self.create_publisher(ClockMsg, "sim/clock_start", QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_subscription(ShakerState, "shaker/state", self.on_shaker, 10)
         self.pacer = FramePacer(self.v["max_frames_ahead"] if self.camera_mode else 0, self.v["pace_timeout_s"])
         if self.pacer.max_ahead:
@@ -207,6 +210,7 @@ class SimNode(Node):
             self.get_logger().warn(f"starting without subscribers on {waiting}")
         self.wall_start = now
         self.t0_ns = (time.time_ns() // 1_000_000) * 1_000_000  # simulated t = 0 is now, to the millisecond
+        self.pub_clock_start.publish(ClockMsg(clock=ns_to_stamp(self.t0_ns)))
         self.started = True
         self.get_logger().info("simulated clock started")
         return True

@@ -34,7 +34,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from spinner_common.node_utils import DIAG_ERROR, DIAG_OK, diagnostic_status, ns_to_stamp
@@ -149,6 +149,9 @@ class RunMonitor:
         self._shaker_t0: float | None = None
         """Hardware: when the shaker first reported (monotonic s)."""
         self._first_ns: int | None = None
+        self._start_ns: int | None = None
+        self._clock_moved = time.monotonic()
+        """Simulation: the stamp of simulated t = 0 (``sim/clock_start``); progress counts from it."""
         self._last_ns: int | None = None
         self._suspects: set[tuple[str, str]] = set()
         self._foreign: dict[tuple[str, str], ForeignPublisher] = {}
@@ -164,10 +167,11 @@ class RunMonitor:
         self._progress_data: tuple = ()
         self._progress_changed = time.monotonic()
         if sim:
-            # depth 1: the latest, never a backlog; reliable: the first message, from which progress counts
-            self.node.create_subscription(ClockMsg, "/clock", self._on_clock,
-                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+            self.node.create_subscription(ClockMsg, "/clock", self._on_clock,  # depth 1: the latest, never a backlog
+                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
             self.node.create_subscription(RecorderProgress, "recorder/progress", self._on_progress, 10)
+            self.node.create_subscription(ClockMsg, "sim/clock_start", self._on_clock_start, QoSProfile(
+                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         else:
             self._state_sub = self.node.create_subscription(ShakerState, "shaker/state", self._on_shaker_state, 10)
         self._diag = self.node.create_publisher(DiagnosticArray, "diagnostics", 10)
@@ -185,8 +189,13 @@ class RunMonitor:
             self._shaker_t0 = time.monotonic()
             self.node.destroy_subscription(self._state_sub)
 
+    def _on_clock_start(self, msg: ClockMsg) -> None:
+        self._start_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+
     def _on_clock(self, msg: ClockMsg) -> None:
         ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        if ns != self._last_ns:
+            self._clock_moved = time.monotonic()
         if self._first_ns is None:
             self._first_ns = ns
         self._last_ns = ns
@@ -200,7 +209,11 @@ class RunMonitor:
             self._progress_changed = time.monotonic()
         self._progress, self._progress_data = msg, data
 
-    def wait_recorded(self, timeout_s: float, quiet_s: float = 0.3) -> bool:
+    def clock_idle_s(self) -> float:
+        """Wall seconds since the simulated clock last moved (or since the monitor started)."""
+        return time.monotonic() - self._clock_moved
+
+    def wait_recorded(self, timeout_s: float, quiet_s: float = 0.15) -> bool:
         """Simulation, the clock stopped: spin until the recorder has written the last ``/clock`` seen, has nothing
         queued, and has written nothing new for ``quiet_s`` (the last measurements and shaker states of that
         clock are in); False after ``timeout_s`` (wall s)."""
@@ -225,7 +238,7 @@ class RunMonitor:
             return None if self._shaker_t0 is None else time.monotonic() - self._shaker_t0
         if self._first_ns is None:
             return None
-        return (self._last_ns - self._first_ns) / 1e9
+        return (self._last_ns - (self._start_ns if self._start_ns is not None else self._first_ns)) / 1e9
 
     # --- heartbeat ---------------------------------------------------------------------------
     def _heartbeat_loop(self) -> None:

@@ -47,6 +47,11 @@ last frames still get measured and recorded: on hardware, and in simulation when
 progress did not show everything recorded (the recorder itself also takes what was delivered to it
 before it stops, ``spinner_lab.recorder.drain``)."""
 
+CLOCK_STALL_S = 30.0
+"""Wall seconds without a move of a started simulated clock after which a run stops as incomplete (the
+simulator holds it only while frames wait for the tracker or messages for the recorder, each with its own
+shorter timeout)."""
+
 RECORDED_TIMEOUT_S = 5.0
 """Wall seconds a simulated run, its clock held at the end, waits for its recorder to have written
 everything before it stops the nodes anyway (with the fixed drains)."""
@@ -72,13 +77,6 @@ def create_unique_dir(path: Path) -> Path:
         except FileExistsError:
             continue
     raise CliError(f"cannot create a session directory next to {path}")
-
-
-def sim_param(cfg: RunConfig, name: str):
-    """The simulator's parameter ``name`` in this run: the description's, else the node's default."""
-    from spinner_sim.node_params import PARAMS
-
-    return cfg.sim_params.get(name, next(p.default for p in PARAMS if p.name == name))
 
 
 def claim_run_graph(cfg: RunConfig, note: str) -> tuple[RunGraph, DomainClaim]:
@@ -141,9 +139,7 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     watcher = None
     status = 0
-    drain_s = DRAIN_S
-    # progress counts from the clock's first message, one step after its zero: the held clock shows total_s - step
-    end_tolerance_s = 1e-6 + (sim_param(cfg, "clock_step_s") if cfg.mode == "sim" else 0.0)
+    recorded = False
     try:
         # the supervisor's node first: its discovery overlaps the nodes' start-up, so that it sees the clock's start
         watcher = RunMonitor(graph, cfg.mode == "sim", run_nodes, cfg.record.records)
@@ -188,11 +184,15 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
                         status = EXIT_INCOMPLETE
                         break
                     continue
+                if cfg.mode == "sim" and watcher.clock_idle_s() > CLOCK_STALL_S:
+                    bar.write(f"spinner-lab run: the simulated clock has not moved for {CLOCK_STALL_S:.0f} s (at "
+                              f"{elapsed:.2f} of {total_s:.2f} s); stopping.", file=sys.stderr)
+                    status = EXIT_INCOMPLETE
+                    break
                 bar.update(max(0.0, min(round(elapsed, 1), bar.total) - bar.n))
-                if elapsed >= total_s - end_tolerance_s:
+                if elapsed >= total_s - 1e-6:
                     # simulation: the clock holds at the end; stop once all of it is recorded, not after fixed waits
-                    if cfg.mode == "sim" and watcher.wait_recorded(RECORDED_TIMEOUT_S):
-                        drain_s = 0.0
+                    recorded = cfg.mode == "sim" and watcher.wait_recorded(RECORDED_TIMEOUT_S)
                     break
         if stop_reason:
             print(f"spinner-lab run: {stop_reason[0]}; stopping every node cleanly.", file=sys.stderr)
@@ -200,7 +200,7 @@ def _run_on_graph(cfg: RunConfig, session: Path, graph: RunGraph, start_timeout_
     finally:
         if watcher is not None:
             watcher.stopping = True  # the shaker keeps its heartbeat until it is stopped
-        codes = supervisor.stop_all(drain_s=drain_s)
+        codes = supervisor.stop_all(drain_s=0.0 if recorded else DRAIN_S, sources_drained=recorded)
         if watcher is not None:
             watcher.close()
             write_graph_record(session, graph, node_names, watcher.foreign(), sorted(watcher.foreign_nodes))

@@ -86,8 +86,8 @@ def start_subscribers(cfg: RunConfig) -> list[str]:
     published = set(recorded) - ({"camera/image_raw/compressed"} if not cfg.sim_params.get("publish_compressed")
                                  else set())
     waits = [f"{t}@recorder" for t in recorded if t in published and cfg.record.records(f"/{t}")]
-    # the run's monitor sees the clock's first message: its progress reaches the clock's end (hold_at_s)
-    return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else []) + [f"/clock@{MONITOR_NODE}"]
+    # the run's monitor hears where simulated time starts (it counts progress, and the end, from there)
+    return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else []) + [f"sim/clock_start@{MONITOR_NODE}"]
 
 
 FRAMES_AHEAD = 4

@@ -88,7 +88,7 @@ class Supervisor:
         except OSError:
             return ""
 
-    def stop_all(self, grace_s: float = 8.0, drain_s: float = 0.0) -> dict[str, int]:
+    def stop_all(self, grace_s: float = 8.0, drain_s: float = 0.0, sources_drained: bool = False) -> dict[str, int]:
         """Stop every process in three stages; return each one's exit code.
 
         First the newest (a run's source of the clock and the frames), then every process
@@ -97,9 +97,13 @@ class Supervisor:
         the last, so that what a stage sent just before (a last frame, its measurement)
         still reaches the stages after it. Stopping the middle stage together rather than one
         by one keeps a run's shutdown to about two drains whatever its number of nodes.
+        ``sources_drained``: everything the sources sent has been received (a simulated run whose
+        clock stopped and whose recorder has written it all): the first two stages are one.
         """
         names = list(self._procs)
         stages = [names[-1:], names[1:-1][::-1], names[:1]] if len(names) > 1 else [names]
+        if sources_drained and len(names) > 1:
+            stages = [names[1:][::-1], names[:1]]
         stages = [stage for stage in stages if stage]
         for i, stage in enumerate(stages):
             running = [self._procs[n] for n in stage if self._procs[n].poll() is None]

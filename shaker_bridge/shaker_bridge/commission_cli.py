@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from spinner_common.params import section_values
 from spinner_common.rig import load_rig
+from spinner_common.session_hooks import session_written
 from spinner_common.verbs import CliError, Verb
 
 from shaker_bridge.backends import backend_class
@@ -181,6 +182,7 @@ class CommissionVerb(Verb):
         path = write_commissioning(args.out, result, settings, daq, signed, backend.sample_rate_hz, ids, fluid)
         if not args.no_plot:
             plot_commissioning(args.out / "commissioning.png", result, describe_device(daq))
+        session_written(args.out)  # the lab notebook's row
         s = result.summary()
         print(f"commission: {len(result.points)} points {freqs[0]:g}..{freqs[-1]:g} Hz; sensors agree within "
               f"{100 * s['max_amplitude_disagreement']:.2f} % and {s['max_phase_diff_deg']:.2f} deg; THD <= "

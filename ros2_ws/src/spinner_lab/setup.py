@@ -40,6 +40,8 @@ setup(
             "calibrate-camera = spinner_lab.calibrate_camera_cli:CalibrateCameraVerb",
             "view = spinner_lab.live.view_cli:ViewVerb",
             "plan = spinner_lab.plans.plan_cli:PlanVerb",
+            "sessions = spinner_lab.catalogue.sessions_cli:SessionsVerb",
         ],
+        "spinner_lab.session_written": ["catalogue = spinner_lab.catalogue:notify"],
     },
 )

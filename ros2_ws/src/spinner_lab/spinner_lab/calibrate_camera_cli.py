@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import cv2
+from spinner_common.session_hooks import session_written
 from spinner_common.verbs import CliError, Verb
 from spinner_sim.outlines import DESIGNS, load_outline
 from spinner_tracker.camera_calibration import CalibrationLimits, SpinnerSpec, calibrate
@@ -127,6 +128,7 @@ class CalibrateCameraVerb(Verb):
         applied = getattr(source, "applied", None) or settings
         write_calibration_file(args.out, calibration_document(result, args.source, device, applied, len(frames),
                                                               picture.name))
+        session_written(args.out)  # the lab notebook's row
         width = max(len(c.item) for c in result.checks)
         for c in result.checks:
             print(f"{c.item:<{width}}  {'OK  ' if c.ok else 'FAIL'}  {c.value}{'  ' + c.why if c.why else ''}")

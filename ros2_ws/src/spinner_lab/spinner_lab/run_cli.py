@@ -31,6 +31,7 @@ from pathlib import Path
 
 import yaml
 from spinner_common.checks import CheckOptions, CheckResult, format_table
+from spinner_common.session_hooks import session_written
 from spinner_common.verbs import CliError, Verb
 
 from spinner_lab import __version__
@@ -254,5 +255,6 @@ class RunVerb(Verb):
             except ValueError as exc:
                 print(f"spinner-lab run: analysis failed: {exc}", file=sys.stderr)
                 status = 1
+        session_written(session)  # the lab notebook's row (a failure there is a notice)
         print(session)
         return status

@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from spinner_common.session_hooks import session_written
 from spinner_common.verbs import CliError, Verb
 
 from spinner_lab.session import format_info, recover, session_info
@@ -80,6 +81,7 @@ class RecoverVerb(Verb):
             raise CliError(f"{args.session}: recover failed ({exc.strerror or exc}); a damaged file is replaced "
                            f"only once its rewrite is complete, so nothing was lost: free some space (or copy "
                            f"the session elsewhere) and run recover again") from exc
+        session_written(args.session)  # its catalogue row: complete now
         for warning in result.warnings:
             print(f"warning: {warning}", file=sys.stderr)
         rewritten = ", ".join(result.rewritten) or "none (every file was intact)"

@@ -205,6 +205,8 @@ def read_run(root: Path, session: Path, kind: str) -> dict[str, Any]:
     if analysed.get("report") is not None:
         analysed["report"] = _rel(root, analysed["report"])
     values.update({k: v for k, v in analysed.items() if v is not None or k not in values})
+    if kind == "run" and values["state"] == "complete" and not analysed and not values["interlock"]:
+        values["state"] = "unanalysed"
     if values.get("start_time") is None:  # no finished recording: when run.yaml was written
         try:
             values["start_time"] = utc_iso((session / RUN_DESCRIPTION_FILENAME).stat().st_mtime)

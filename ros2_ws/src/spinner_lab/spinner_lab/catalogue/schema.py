@@ -35,7 +35,8 @@ COLUMNS: tuple[Column, ...] = (
     Column("path", "TEXT", "session directory (or calibration file) relative to the root; a step's plan directory"),
     Column("kind", "TEXT", "run, plan attempt, plan step, commissioning or camera calibration"),
     Column("name", "TEXT", "the run's (or plan's) name"),
-    Column("state", "TEXT", "complete, or incomplete (recording not finished: `spinner-lab recover` it)"),
+    Column("state", "TEXT", "complete; incomplete: its recording is not finished (a crash: `spinner-lab recover` "
+                            "it); unanalysed: a run recorded but not analysed (stopped early, a node died)"),
     Column("start_time", "TEXT", "UTC start of the recording (a step: when its result was recorded)"),
     Column("duration_s", "REAL", "run time analysed or planned, s (simulated s in sim)"),
     Column("wall_s", "REAL", "wall-clock span of the recording, s", "sessions"),

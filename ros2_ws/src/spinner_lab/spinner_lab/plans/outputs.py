@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from bluesky.callbacks import LiveTable
+from spinner_common.session_hooks import session_written
 
 from spinner_lab.plans.devices import CALIBRATION_FIELDS, RESULT_FIELDS
 
@@ -60,6 +61,7 @@ class ResultsTable:
                 if new:
                     writer.writeheader()
                 writer.writerow(row)
+            session_written(self.path.parent)  # the step's row in the lab notebook
 
 
 class EventStream:

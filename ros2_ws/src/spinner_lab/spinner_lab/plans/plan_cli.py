@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 
 import yaml
 from spinner_common.params import ConfigError
+from spinner_common.session_hooks import session_written
 from spinner_common.verbs import CliError, Verb
 
 from spinner_lab.isolation import RunGraph, ros_environment, write_graph_record
@@ -240,6 +241,7 @@ class PlanVerb(Verb):
         status = PlanRunner(cfg, plan_dir).run()
         if status == 0:
             status = finish_plan(cfg, plan_dir)
+        session_written(plan_dir)  # the lab notebook's rows: the attempts and the steps
         print(plan_dir)
         return status
 

@@ -315,3 +315,9 @@ def test_two_writer_processes_at_the_same_moment_both_get_every_row(tmp_path):
     assert [p.returncode for p in procs] == [0, 0], errors
     assert sorted(r["path"] for r in rows(tmp_path, columns=["path"])) == sorted(p.name for k in "ab"
                                                                                   for p in sessions[k])
+
+
+def test_a_path_that_is_no_session_makes_no_catalogue(tmp_path):
+    (tmp_path / "bag").mkdir()  # e.g. `spinner-lab record --out bag`, then recovered
+    assert catalogue.index_session(tmp_path / "bag") == []
+    assert not (tmp_path / "catalogue.sqlite").exists()

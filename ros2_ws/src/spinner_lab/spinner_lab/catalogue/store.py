@@ -188,7 +188,11 @@ def ensure(root: Path) -> None:
 
 def index_session(path: Path) -> list[Path]:
     """Add (or update) the rows of one session in every catalogue it belongs to (:func:`catalogue_roots`);
-    the catalogue files written. Errors propagate: writers call it through :func:`notify`."""
+    the catalogue files written (none for a path that is no session, e.g. a bare bag directory). Errors
+    propagate: writers call it through :func:`notify`."""
+    found = read_path(container_of(path), Path(path).resolve())
+    if not (found.sessions or found.plans):
+        return []
     written = []
     for root in catalogue_roots(Path(path)):
         created = not catalogue_path(root).is_file()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import subprocess
 from pathlib import Path
 
@@ -105,6 +106,8 @@ def test_every_writer_indexed_itself_and_where_lists_exactly_the_anti_phase_ones
     assert {(p, k, s) for p, k, s, _ in entries} == {("runA", "run", ""), ("runB", "run", ""),
                                                      ("plan/attempt_1", "plan attempt", ""),
                                                      ("plan", "plan step", "a"), ("plan", "plan step", "b")}
+    states = json.loads(_sessions(str(lab), "--json", "--columns", "path,step,state").stdout)
+    assert {r["state"] for r in states} == {"complete"}, states  # the plan's end updated its attempt
     expected = _expected(lab)
     assert expected, "none of the sessions is anti-phase: the query would be untested"
     chosen = _sessions(str(lab), "--where", WHERE, "--csv", "--columns", COLUMNS)

@@ -13,6 +13,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -83,6 +84,14 @@ class SessionsVerb(Verb):
         except QueryError as exc:
             raise CliError(str(exc)) from None
         columns = [c.strip() for c in columns if c.strip()]
+        try:
+            self._print(args, root, rows, columns)
+        except BrokenPipeError:  # e.g. `| head`: the reader has what it wanted
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+
+    @staticmethod
+    def _print(args: argparse.Namespace, root: Path, rows: list[dict[str, Any]], columns: list[str]) -> None:
         if args.html:
             from .index_page import write_index_page
 
@@ -96,4 +105,3 @@ class SessionsVerb(Verb):
         else:
             print(format_table(rows, columns))
             notice(f"{len(rows)} entries in {catalogue_path(root)}")
-        return 0

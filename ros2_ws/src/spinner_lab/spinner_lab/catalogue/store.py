@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 import sqlite3
 import sys
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -128,9 +128,12 @@ def open_catalogue(root: Path) -> tuple[sqlite3.Connection, bool]:
     raise sqlite3.DatabaseError(f"{path}: cannot be created")
 
 
-def _write(con: sqlite3.Connection, found: Found, replace_all: bool = False) -> None:
+def _write(con: sqlite3.Connection, read: Callable[[], Found], replace_all: bool = False) -> Found:
+    """Write what ``read()`` finds, reading it inside the write transaction (so a rebuild cannot put back an older
+    state of a session another writer has just indexed); returns it."""
     con.execute("BEGIN IMMEDIATE")
     try:
+        found = read()
         if replace_all:
             con.execute("DELETE FROM sessions")
             con.execute("DELETE FROM steps")
@@ -146,6 +149,7 @@ def _write(con: sqlite3.Connection, found: Found, replace_all: bool = False) -> 
     except BaseException:
         con.execute("ROLLBACK")
         raise
+    return found
 
 
 def _read_all(root: Path) -> Found:
@@ -162,13 +166,11 @@ def rebuild(root: Path) -> Found:
     """Re-index everything under ``root`` from the directories (a deleted session disappears; paths are
     relative, so a moved root works); returns what was found."""
     root = Path(root)
-    found = _read_all(root)
     con, _ = open_catalogue(root)
     try:
-        _write(con, found, replace_all=True)
+        return _write(con, lambda: _read_all(root), replace_all=True)
     finally:
         con.close()
-    return found
 
 
 def ensure(root: Path) -> None:
@@ -202,7 +204,7 @@ def index_session(path: Path) -> list[Path]:
                 con.close()
                 rebuild(root)
             else:
-                _write(con, read_path(root, Path(path).resolve()))
+                _write(con, lambda r=root: read_path(r, Path(path).resolve()))
                 if created:
                     notice(f"new catalogue {catalogue_path(root)} (sessions written there before it: "
                            f"`spinner-lab sessions {root} --rebuild`)")

@@ -100,8 +100,9 @@ def _rows(text: str) -> list[tuple[str, ...]]:
 
 
 def test_every_writer_indexed_itself_and_where_lists_exactly_the_anti_phase_ones(lab):
+    assert (lab / "catalogue.sqlite").is_file()  # made by the writers, not by a listing
     listed = _sessions(str(lab), "--csv", "--columns", COLUMNS)
-    assert listed.returncode == 0, listed.stderr
+    assert listed.returncode == 0 and listed.stderr == "", listed.stderr  # a rebuild would have said so
     entries = _rows(listed.stdout)
     assert {(p, k, s) for p, k, s, _ in entries} == {("runA", "run", ""), ("runB", "run", ""),
                                                      ("plan/attempt_1", "plan attempt", ""),
@@ -114,7 +115,6 @@ def test_every_writer_indexed_itself_and_where_lists_exactly_the_anti_phase_ones
     assert chosen.returncode == 0, chosen.stderr
     got = _rows(chosen.stdout)
     assert len(got) == len(set(got)) and set(got) == expected, (got, expected)
-    assert chosen.stderr == ""  # the catalogue was there: nothing to say
 
 
 def test_deleting_the_catalogue_and_listing_again_rebuilds_it_with_the_same_answer(lab):

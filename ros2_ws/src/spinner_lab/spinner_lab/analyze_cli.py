@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from spinner_common.session_hooks import session_written
 from spinner_common.verbs import CliError, Verb
 
 
@@ -67,6 +68,7 @@ class AnalyzeVerb(Verb):
                     results = analyze_authors_data(source, out)
             else:
                 results = {"": analyze_session(path, out, pair=args.pair)}
+                session_written(path)  # a session's catalogue row follows its new analysis (no-op for a CSV)
         except (ValueError, FileNotFoundError) as exc:
             raise CliError(str(exc)) from None
         for name, result in results.items():

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -34,9 +35,33 @@ def timed(argv: list[str]) -> float:
     return took
 
 
+def timeline(out: Path) -> list[tuple[float, str]]:
+    """One run without the analysis, its moments in wall seconds from the command's start: the command's
+    own lines, each node's first and last log line (ROS log stamps are wall time), the clock's start."""
+    start_wall = time.time()
+    proc = subprocess.Popen(["spinner-lab", "run", "--duration-s", "1", "--no-analysis", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    events = []
+    for line in proc.stdout:
+        if "ROS domain" in line:
+            events.append((time.time() - start_wall, "the run's domain chosen (its Python start, the probe)"))
+    proc.wait()
+    events.append((time.time() - start_wall, "the command ends"))
+    for log in sorted((out / "logs").glob("*.log")):
+        stamps = [(float(m.group(1)), m.group(2)) for m in
+                  (re.match(r"\[\w+\] \[(\d+\.\d+)\] \[[^]]+\]: (.*)", x) for x in log.read_text().splitlines())
+                  if m]
+        if stamps:
+            events.append((stamps[0][0] - start_wall, f"{log.stem}: first log line ({stamps[0][1][:40]})"))
+            events.append((stamps[-1][0] - start_wall, f"{log.stem}: last log line"))
+            events += [(t - start_wall, f"{log.stem}: {text[:40]}") for t, text in stamps if "clock started" in text]
+    return sorted(events)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--timeline", action="store_true", help="also print where one run's seconds go")
     args = parser.parse_args()
     floor = statistics.median(timed([sys.executable, "-c", "import spinner_sim.sim_node"]) for _ in range(3))
     with tempfile.TemporaryDirectory() as tmp:
@@ -52,6 +77,11 @@ def main() -> int:
         print(f"{label:<36} {statistics.median(times):9.2f} {max(times):7.2f}  <= {targets[label]:.0f} s")
     print(f"before (issue 19, run --duration-s 1 with its analysis, quiet machine): {BEFORE_S:.1f} s")
     print(f"same-run floor (a fresh interpreter importing the simulator node): {floor:.2f} s")
+    if args.timeline:
+        with tempfile.TemporaryDirectory() as tmp:
+            print("where one run's seconds go (wall s from the command's start):")
+            for t, what in timeline(Path(tmp) / "run"):
+                print(f"  {t:6.2f}  {what}")
     return 0
 
 

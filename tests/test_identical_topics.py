@@ -86,7 +86,7 @@ def test_simulated_and_rig_like_graphs_offer_the_same_topics_types_and_qos(tmp_p
     probe.close()
 
     sim_only = {t for t in sim_graph if t.startswith("/sim/") or t == "/clock"}
-    assert sim_only == {"/sim/ground_truth", "/clock"}
+    assert sim_only == {"/sim/ground_truth", "/sim/clock_start", "/clock"}
     assert set(rig_graph) == CONTRACT
     assert {t: sim_graph[t] for t in CONTRACT} == rig_graph
     # and the rig-like run measured the files' spinners: 0.19 rad/s each, theta = 0 at the first frame

@@ -34,20 +34,14 @@ phase_end "unit tests"
 # The same unit tests as if on other x86-64 CPUs: numba compiled for a generic x86-64 CPU (and, for
 # the model's tests, for an AVX2 one), numpy's SIMD kernels and OpenBLAS's held to the same level. A
 # test whose bound holds on one CPU's rounding only fails here on every machine (tools/cpu_profile.sh).
-echo "run_tests: pytest, unit tests as on a generic x86-64 CPU, the model's also as on an AVX2 one"
-generic_args=(-m "not integration" -p no:cacheprovider --junitxml="$REPORTS/generic.xml")
-avx2_args=(-m "not integration" -p no:cacheprovider --junitxml="$REPORTS/avx2.xml" spinner_sim/test)
-if [ $# -gt 0 ]; then avx2_args=(-m "not integration" -p no:cacheprovider --junitxml="$REPORTS/avx2.xml"); fi
-tools/cpu_profile.sh generic python -m pytest -q "${generic_args[@]}" "$@" > "$REPORTS/generic.log" 2>&1 &
-pid_generic=$!
-tools/cpu_profile.sh haswell python -m pytest -q "${avx2_args[@]}" "$@" > "$REPORTS/avx2.log" 2>&1 &
-pid_avx2=$!
-for profile in generic avx2; do
-  pid_var="pid_$profile"
-  code=0; wait "${!pid_var}" || code=$?
-  tail -n 15 "$REPORTS/$profile.log" | sed "s/^/[$profile] /"
-  keep $code
-done
+echo "run_tests: pytest, unit tests as on a generic x86-64 CPU"
+tools/cpu_profile.sh generic python -m pytest -m "not integration" -n 2 -p no:cacheprovider \
+  --junitxml="$REPORTS/generic.xml" "$@" || keep $?
+echo "run_tests: pytest, the model's unit tests as on an AVX2 CPU"
+avx2_paths=(spinner_sim/test)
+[ $# -gt 0 ] && avx2_paths=()
+tools/cpu_profile.sh haswell python -m pytest -m "not integration" -n 2 -p no:cacheprovider \
+  --junitxml="$REPORTS/avx2.xml" "${avx2_paths[@]}" "$@" || keep $?
 phase_end "unit tests on the generic and AVX2 profiles"
 
 # The integration tests (each a graph of several node processes over DDS) two at a time, a file per

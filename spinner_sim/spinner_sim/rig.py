@@ -42,6 +42,21 @@ class DriveAssumption:
             raise ValueError(f"f_tolerance_hz must be > 0, got {self.f_tolerance_hz!r}")
 
 
+ACTIVE_SHAKER_STATES = (1, 2, 3)
+"""``shaker/state`` states in which the bath is driven: STATE_RAMPING, STATE_HOLDING, STATE_STOPPING."""
+
+
+def measured_drive(state: int, measurement_valid: bool, frequency_hz: float, gamma_meas_g: float,
+                   fallback_frequency_hz: float) -> tuple[float, float]:
+    """(frequency Hz, acceleration g) a ``shaker/state`` message stands for: its measured acceleration while
+    the shaker drives and the measurement is valid, else 0 g; its frequency, or ``fallback_frequency_hz`` when
+    it reports none."""
+    active = state in ACTIVE_SHAKER_STATES
+    gamma = gamma_meas_g if (active and measurement_valid and math.isfinite(gamma_meas_g)) else 0.0
+    f = frequency_hz if (math.isfinite(frequency_hz) and frequency_hz > 0) else fallback_frequency_hz
+    return float(f), max(0.0, float(gamma))
+
+
 class SimRig:
     """N spinners on fixed centres, advanced step by step under a changing drive.
 

@@ -18,7 +18,6 @@ frame, its camera_info and its ground truth share one stamp: the exposure time.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from typing import Any
 
@@ -51,7 +50,7 @@ from .node_params import LIVE_PARAMS, PARAMS, camera_realism, rig_params
 from .pacing import FramePacer
 from .realism import BathState
 from .render import CameraModel, FrameRenderer, SceneStyle, SpinnerPose
-from .rig import DriveAssumption, SimRig
+from .rig import DriveAssumption, SimRig, measured_drive
 
 
 class SimNode(Node):
@@ -133,12 +132,11 @@ class SimNode(Node):
         if not self.v["follow_shaker"]:
             return
         self.shaker_seen = True
-        active = msg.state in (ShakerState.STATE_RAMPING, ShakerState.STATE_HOLDING, ShakerState.STATE_STOPPING)
-        gamma = msg.gamma_meas_g if (active and msg.measurement_valid and math.isfinite(msg.gamma_meas_g)) else 0.0
-        f = msg.frequency_hz if (math.isfinite(msg.frequency_hz) and msg.frequency_hz > 0) else self.rig.frequency_hz
+        f, gamma = measured_drive(msg.state, msg.measurement_valid, msg.frequency_hz, msg.gamma_meas_g,
+                                  self.rig.frequency_hz)
         self.shaker_state = {0: "idle", 1: "ramping", 2: "holding", 3: "stopping", 4: "fault"}.get(msg.state, "?")
         try:
-            self.rig.set_drive(f, max(0.0, gamma))
+            self.rig.set_drive(f, gamma)
         except ValueError as exc:
             self.get_logger().warn(f"ignoring shaker/state: {exc}")
 

@@ -5,7 +5,10 @@ trajectory CSV, a ``spinner-lab track`` CSV or an authors' CSV. Prints one line 
 record (mode, mean phase, drift rate, window) and, last, the output directory.
 ``--authors-data`` analyses the authors' experimental data: the given DataCollection
 directory or CSV, or without a path the copy shipped with spinner_lab; each data set
-goes to its own sub-directory of the output directory.
+goes to its own sub-directory of the output directory. ``--shadow`` runs the shadow simulation
+instead (:mod:`spinner_lab.analysis.shadow`): per trial, the prediction from its first 60 s (and each
+later revolution) against what happened, a line per trial, ``predicted N of M`` per data set, and
+``shadow.yaml`` in the output directory.
 """
 
 from __future__ import annotations
@@ -48,6 +51,9 @@ class AnalyzeVerb(Verb):
                                  "else the two seen most)")
         parser.add_argument("--authors-data", action="store_true",
                             help="analyse the authors' experimental data (PATH, or the copy shipped with spinner_lab)")
+        parser.add_argument("--shadow", action="store_true",
+                            help="the shadow simulation: predict each trial from its first 60 s and each later "
+                                 "revolution, against what happened (writes shadow.yaml)")
 
     def main(self, args: argparse.Namespace) -> int:
         from spinner_lab.analysis.analyze import analyze_authors_csv, analyze_authors_data, analyze_session
@@ -58,6 +64,8 @@ class AnalyzeVerb(Verb):
         if path is None and not args.authors_data:
             raise CliError("give a session directory or CSV to analyse (or --authors-data)")
         out = args.out or default_out_dir(path)
+        if args.shadow:
+            return _shadow(path, out, args)
         try:
             if args.authors_data:
                 source = path or bundled_data_dir()
@@ -74,3 +82,25 @@ class AnalyzeVerb(Verb):
                 print(f"{name}: {line}" if name else line)
         print(out)
         return 0
+
+
+def _shadow(path: Path | None, out: Path, args: argparse.Namespace) -> int:
+    """``analyze --shadow``: print each trial's predicted and observed final mode and ``predicted N of M``."""
+    from spinner_lab.analysis.authors_data import bundled_data_dir, is_authors_data_dir
+    from spinner_lab.analysis.shadow import shadow_authors_data, shadow_session, write_shadow
+
+    try:
+        if args.authors_data or (path is not None and is_authors_data_dir(path) and not (path / "bag").is_dir()):
+            source = path or bundled_data_dir()
+            if not source.is_dir():
+                raise ValueError(f"{source}: --shadow reads the authors' DataCollection directory, not one file")
+            reports = shadow_authors_data(source)
+        else:
+            reports = {"": shadow_session(path, args.pair)}
+    except (ValueError, FileNotFoundError) as exc:
+        raise CliError(str(exc)) from None
+    for name, report in reports.items():
+        for line in report.lines():
+            print(f"{name}: {line}" if name else line)
+    print(write_shadow(out, reports))
+    return 0

@@ -13,6 +13,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SpinnerState.msg"
   "msg/SpinnerStateArray.msg"
   "msg/SyncState.msg"
+  "msg/ShadowPrediction.msg"
+  "msg/ShadowError.msg"
   "srv/SetDrive.srv"
   "srv/ResetSim.srv"
   DEPENDENCIES std_msgs geometry_msgs builtin_interfaces

@@ -23,6 +23,7 @@ setup(
     entry_points={
         "console_scripts": [
             "sim_node = spinner_sim.sim_node:main",
+            "shadow_node = spinner_sim.shadow_node:main",
         ],
         "spinner_lab.verbs": [
             "simulate = spinner_sim.cli:SimulateVerb",

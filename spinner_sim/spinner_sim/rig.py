@@ -44,6 +44,8 @@ class DriveAssumption:
 
 ACTIVE_SHAKER_STATES = (1, 2, 3)
 """``shaker/state`` states in which the bath is driven: STATE_RAMPING, STATE_HOLDING, STATE_STOPPING."""
+HOLDING_SHAKER_STATE = 2
+"""``shaker/state``'s STATE_HOLDING: the drive is at its set point."""
 
 
 def measured_drive(state: int, measurement_valid: bool, frequency_hz: float, gamma_meas_g: float,

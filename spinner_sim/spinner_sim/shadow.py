@@ -30,7 +30,8 @@ tau_nu / T (0.53 s / 60 s). Until the window spans ``fit_min_s``, and with ``fit
 off, the shadow uses the believed free speeds (the rig's calibrated ones, scaled to the
 drive by the calibrated law Omega_ref (gamma / gamma_ref)^p). A drive change (frequency
 by more than 0.05 Hz or acceleration by more than ``drive_tolerance`` relative) restarts
-the window. Times are seconds on the measurement's clock; angles in rad; speeds rad/s.
+the window; while the shaker ramps (not steady) no prediction is made. Times are
+seconds on the measurement's clock; angles in rad; speeds rad/s.
 """
 
 from __future__ import annotations
@@ -224,10 +225,14 @@ class Shadow:
         self.last_prediction_t_s = -math.inf
         self.last: tuple[float, np.ndarray, np.ndarray] | None = None
         self.diverged = False
+        self.steady = True
 
     # --- inputs ----------------------------------------------------------------------------
-    def drive(self, frequency_hz: float, gamma_g: float) -> None:
-        """The measured drive (Hz, g) from now on; a change beyond the tolerances restarts the fit."""
+    def drive(self, frequency_hz: float, gamma_g: float, steady: bool = True) -> None:
+        """The measured drive (Hz, g) from now on; a change beyond the tolerances restarts the fit. ``steady``:
+        whether the shaker holds it (not ramping): the shadow predicts only under a steady drive, as it holds
+        the drive constant over the horizon."""
+        self.steady = bool(steady)
         if not (math.isfinite(frequency_hz) and frequency_hz > 0.0):
             raise ValueError(f"drive frequency must be > 0 Hz, got {frequency_hz!r}")
         gamma_g = max(0.0, float(gamma_g)) if math.isfinite(gamma_g) else 0.0
@@ -256,7 +261,7 @@ class Shadow:
         self.last = (t_s, theta, omega)
         if predict is None:
             predict = t_s - self.last_prediction_t_s >= self.period_s() - 0.5 / self.settings.frame_rate_hz
-        if predict and self.gamma_g > 0.0:
+        if predict and self.gamma_g > 0.0 and self.steady:
             step.prediction = self.predict(horizon_s)
             self.pending.append((step.prediction, float(theta[1] - theta[0])))
             self.last_prediction_t_s = t_s

@@ -11,6 +11,7 @@ node declares (``<package>.run_section``):
 - ``drive``, ``shaker``: :func:`shaker_bridge.run_section.shaker_parameters`
 - ``spinners``, ``sim``, ``camera``, ``real_time_factor``: :func:`spinner_sim.run_section.sim_parameters`
 - ``tracker``: :func:`spinner_tracker.run_section.tracker_parameters`
+- ``shadow``: :func:`spinner_sim.shadow_params.shadow_parameters` (the shadow simulation, off unless enabled)
 
 The run also owns ``rig`` (the path of a rig description, :mod:`spinner_common.rig`,
 relative to the run description: its ``shaker``, ``camera``, ``tracker`` and ``sim`` sections
@@ -44,6 +45,7 @@ from spinner_lab.interlocks import InterlockSpec
 from spinner_lab.isolation import RosSpec, parse_ros_section
 from spinner_lab.live.view_spec import ViewSpec
 from spinner_sim import run_section as sim_section
+from spinner_sim import shadow_params as shadow_section
 from spinner_tracker import run_section as tracker_section
 
 MODES = ("sim", "hardware")
@@ -56,7 +58,7 @@ RUN_PARAMS = (
 )
 """The run's own top-level keys (besides ``record``)."""
 
-NODE_SECTIONS = (*shaker_section.SECTIONS, *sim_section.SECTIONS, *tracker_section.SECTIONS)
+NODE_SECTIONS = (*shaker_section.SECTIONS, *sim_section.SECTIONS, *tracker_section.SECTIONS, *shadow_section.SECTIONS)
 RIG_SECTIONS = ("shaker", "camera", "tracker", "sim")
 """The sections a rig description may hold (besides its name and fluid)."""
 RUN_OWNED = ("rig", "fluid", "interlocks")
@@ -101,6 +103,7 @@ class RunConfig:
     shaker_params: dict[str, Any] = field(default_factory=dict)
     sim_params: dict[str, Any] = field(default_factory=dict)
     tracker_params: dict[str, Any] = field(default_factory=dict)
+    shadow_params: dict[str, Any] = field(default_factory=dict)
     ros: RosSpec = field(default_factory=RosSpec)
     view: ViewSpec = field(default_factory=ViewSpec)
 
@@ -190,6 +193,11 @@ def from_dict(raw: Any, base_dir: Path | None = None) -> RunConfig:
             node_params[name] = reader(checked)
         except ConfigError as exc:
             problems += exc.problems
+    if "sim" in node_params:
+        try:
+            node_params["shadow"] = shadow_section.shadow_parameters(checked, node_params["sim"])
+        except ConfigError as exc:
+            problems += exc.problems
     if own["mode"] == "hardware" and "tracker" in node_params:  # the designs' outlines: the tracker's reference
         node_params["tracker"]["outline_paths"] = [str(outline_file(s["design"])) for s in description["spinners"]]
     if own["mode"] == "sim" and {"tracker", "sim"} <= set(node_params):
@@ -199,7 +207,7 @@ def from_dict(raw: Any, base_dir: Path | None = None) -> RunConfig:
     return RunConfig(name=own["name"], mode=own["mode"], duration_s=own["duration_s"], settle_s=own["settle_s"],
                      record=record, interlocks=interlocks, description=description,
                      shaker_params=node_params["shaker"], sim_params=node_params["sim"],
-                     tracker_params=node_params["tracker"], ros=ros, view=view)
+                     tracker_params=node_params["tracker"], shadow_params=node_params["shadow"], ros=ros, view=view)
 
 
 def _with_simulated_lamp(tracker: dict[str, Any], sim: dict[str, Any]) -> dict[str, Any]:

@@ -58,6 +58,8 @@ def node_parameters(cfg: RunConfig) -> dict[str, tuple[str, str, dict[str, Any]]
     })
     # the live nodes start before (so stop after) every source of the frames they follow
     nodes.update(live_nodes(cfg))
+    if cfg.shadow_params:
+        nodes["shadow"] = ("spinner_sim", "shadow_node", cfg.shadow_params)
     nodes["shaker"] = ("shaker_bridge", "shaker_node", cfg.shaker_params)
     if cfg.measures_frames:
         nodes["tracker"] = ("spinner_tracker", "tracker_node", cfg.tracker_params)
@@ -77,12 +79,14 @@ def start_subscribers(cfg: RunConfig) -> list[str]:
     """What the simulator waits for before its clock starts: ``topic@node`` (the sync monitor and the view
     bridge also subscribe, so "anybody" is not enough), the recorder's only for the topics it records."""
     recorded = ["sim/ground_truth", "spinners/state", "shaker/state", "shaker/accel", "sync/state",
+                *(["shadow/prediction", "shadow/error"] if cfg.shadow_params else []),
                 *(["camera/camera_info", "camera/image_raw", "camera/image_raw/compressed"] if cfg.measures_frames
                   else [])]
     published = set(recorded) - ({"camera/image_raw/compressed"} if not cfg.sim_params.get("publish_compressed")
                                  else set())
     waits = [f"{t}@recorder" for t in recorded if t in published and cfg.record.records(f"/{t}")]
-    return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else [])
+    return waits + (["camera/image_raw@tracker"] if cfg.measures_frames else []) + \
+        (["spinners/state@shadow"] if cfg.shadow_params else [])
 
 
 FRAMES_AHEAD = 4

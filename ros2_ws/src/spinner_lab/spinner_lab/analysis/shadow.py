@@ -28,7 +28,7 @@ import yaml
 from spinner_common.phase import fold_phase, locked_mode
 from spinner_sim.node_params import rig_params
 from spinner_sim.params import SimParams
-from spinner_sim.rig import DriveAssumption, measured_drive
+from spinner_sim.rig import HOLDING_SHAKER_STATE, DriveAssumption, measured_drive
 from spinner_sim.shadow import Shadow, ShadowSettings, wrap_phase
 from spinner_sim.shadow_params import defaults
 
@@ -168,12 +168,12 @@ def record_states(series: PairSeries, believed_speed_rad_s: float) -> tuple[np.n
 
 
 def shadow_record(series: PairSeries, params: SimParams, assumption: DriveAssumption | None = None,
-                  drive: list[tuple[float, float, float]] | None = None, window: int | None = None,
+                  drive: list[tuple[float, float, float, bool]] | None = None, window: int | None = None,
                   start_s: float = START_S, method_torques: str = "direct") -> RecordShadow:
     """Predict ``series`` from its first ``start_s`` and every later revolution (see the module's docstring).
 
-    ``params``: the believed rig (its drive is the drive of the whole record unless ``drive`` lists
-    (t_s, frequency_hz, gamma_g) changes on the record's clock); ``window``: the smoothing window of the
+    ``params``: the believed rig (its drive is the steady drive of the whole record unless ``drive`` lists
+    (t_s, frequency_hz, gamma_g, steady) changes on the record's clock); ``window``: the smoothing window of the
     observed record's analysis (None: one revolution).
     """
     cpu = time.process_time()
@@ -186,13 +186,13 @@ def shadow_record(series: PairSeries, params: SimParams, assumption: DriveAssump
     theta, omega, warnings = record_states(series, believed)
     observed = analyze_pair(series, window)
     shadow = Shadow(params, assumption, ShadowSettings(frame_rate_hz=fps), method_torques)
-    changes = sorted(drive or [(t[0], params.drive.frequency_hz, params.drive.gamma_g)])
+    changes = sorted(drive or [(t[0], params.drive.frequency_hz, params.drive.gamma_g, True)])
     revolution_s = 2.0 * math.pi / believed
     next_start = t[0] + start_s
     predictions = []
     for k in range(t.size):
         while changes and changes[0][0] <= t[k]:
-            shadow.drive(changes[0][1], changes[0][2])
+            shadow.drive(*changes[0][1:])
             changes.pop(0)
         due = t[k] >= next_start - 0.5 / fps and t[-1] - t[k] >= 1.0 / fps
         step = shadow.measure(t[k], theta[k], omega[k], predict=due, horizon_s=t[-1] - t[k])
@@ -246,16 +246,16 @@ def shadow_session(path: Path, pair: tuple[int, int] | None = None) -> ShadowRep
     except (OSError, yaml.YAMLError, ValueError) as exc:
         raise ValueError(f"{run_yaml}: no usable run description for the shadow: {exc}") from None
     series, stamps, _ = pair_from_states(states, None, STATE_TOPIC, warnings, pair)
-    drive = [((ns - stamps[0]) / 1e9, f, g) for ns, f, g in read_drive(path, params.drive.frequency_hz)]
+    drive = [((ns - stamps[0]) / 1e9, f, g, hold) for ns, f, g, hold in read_drive(path, params.drive.frequency_hz)]
     record = shadow_record(series, params, DriveAssumption(values["gamma_ref_g"], values["free_speed_exponent"]),
                            drive or None, method_torques=values["method_torques"])
     record = dataclasses.replace(record, warnings=(*record.warnings, *warnings))
     return ShadowReport(str(path), [record])
 
 
-def read_drive(path: Path, fallback_frequency_hz: float) -> list[tuple[int, float, float]]:
-    """(stamp ns, frequency Hz, acceleration g) of every recorded ``shaker/state`` (:func:`spinner_sim.rig.
-    measured_drive`'s reading); [] when none is recorded."""
+def read_drive(path: Path, fallback_frequency_hz: float) -> list[tuple[int, float, float, bool]]:
+    """(stamp ns, frequency Hz, acceleration g, holding) of every recorded ``shaker/state``
+    (:func:`spinner_sim.rig.measured_drive`'s reading); [] when none is recorded."""
     reader = SessionReader(resolve_bag(path).bag)
     topics = [n for n, t in reader.topics().items() if n.rstrip("/").endswith(SHAKER_TOPIC) and t.type == SHAKER_TYPE]
     if not topics:
@@ -265,7 +265,8 @@ def read_drive(path: Path, fallback_frequency_hz: float) -> list[tuple[int, floa
         msg = m.message
         f, g = measured_drive(int(msg.state), bool(msg.measurement_valid), float(msg.frequency_hz),
                               float(msg.gamma_meas_g), fallback_frequency_hz)
-        out.append((int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec), f, g))
+        out.append((int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec), f, g,
+                    int(msg.state) == HOLDING_SHAKER_STATE))
     return sorted(out)
 
 

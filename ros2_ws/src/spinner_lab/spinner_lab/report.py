@@ -21,6 +21,7 @@ PLOT_TITLES = {
     "phase_difference.png": "Phase difference and its one-revolution mean",
     "speeds_and_phase.png": "Angular speeds and phase difference",
     "tracking_error.png": "Tracker angle minus ground truth",
+    "shadow_error.png": "Shadow simulation: measured minus predicted phase difference over the run",
 }
 _STYLE = """body{font-family:sans-serif;margin:2em auto;max-width:72em;color:#222}
 table{border-collapse:collapse;margin:1em 0}th,td{border:1px solid #bbb;padding:.3em .6em;text-align:right}
@@ -66,6 +67,13 @@ def _extras(summary: dict) -> str:
                      + " rad; max " + ", ".join(_fmt(x, 3) for x in t.get("max_abs_rad", []))
                      + f" rad; branch slips {escape(str(t.get('branch_slips')))}; "
                      + f"{_fmt(t.get('paired_samples'))} paired samples.</p>")
+    s = summary.get("shadow")
+    if s:
+        parts.append(f"<p>Shadow simulation: {_fmt(s.get('predictions'))} predictions {_fmt(s.get('horizon_s'), 0)} s "
+                     f"ahead; measured minus predicted phi {_fmt(s.get('prediction_rms_rad'))} rad RMS up to "
+                     f"{_fmt(s.get('lead_s'), 0)} s ahead ({_fmt(s.get('compared'))} frames); "
+                     f"{_fmt(s.get('diverged_frames'))} frames flagged as diverged; last predicted mode "
+                     f"{_fmt(s.get('final_mode'))}.</p>")
     warnings = summary.get("warnings") or []
     if warnings:
         parts.append("<h2>Warnings</h2><ul>" + "".join(f"<li class=\"warn\">{escape(str(w))}</li>" for w in warnings)

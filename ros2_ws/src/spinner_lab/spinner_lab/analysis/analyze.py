@@ -23,7 +23,7 @@ from pathlib import Path
 import yaml
 
 from .authors_data import SWEEPS, is_authors_csv, is_authors_data_dir, load_authors_csv, load_authors_data, read_sweep
-from .outputs import write_outputs
+from .outputs import add_recorded_shadow, write_outputs
 from .pair import AnalysisResult, PairResult, PairSeries, analyze_pair
 from .session import load_session
 from .tables import is_long_table, load_long_table, load_trajectory_csv, read_header
@@ -37,9 +37,11 @@ def analyze_recording(path: Path, out_dir: Path, plots: bool = True,
                       pair: tuple[int, int] | None = None) -> AnalysisResult:
     """Analyse a session (directory, bag directory or .mcap) into ``out_dir``."""
     record = load_session(path, pair)
-    return write_outputs(out_dir, str(path), "session", [record.tracked], [analyze_pair(record.tracked)],
-                         truth=analyze_pair(record.truth) if record.truth is not None else None,
-                         tracking=record.tracking, warnings=record.warnings, plots=plots)
+    result = write_outputs(out_dir, str(path), "session", [record.tracked], [analyze_pair(record.tracked)],
+                           truth=analyze_pair(record.truth) if record.truth is not None else None,
+                           tracking=record.tracking, warnings=record.warnings, plots=plots)
+    add_recorded_shadow(out_dir, path, plots)  # summary.yaml's shadow, when the run had one
+    return result
 
 
 def analyze_table(path: Path, out_dir: Path, plots: bool = True, pair: tuple[int, int] | None = None) -> AnalysisResult:

@@ -15,7 +15,8 @@ import yaml
 from spinner_common.phase import fold_phase
 
 from .pair import AnalysisResult, PairResult, PairSeries, TrackingError, bistable_split
-from .plots import plot_phase_difference, plot_speeds_and_phase, plot_tracking_error
+from .plots import plot_phase_difference, plot_shadow_error, plot_speeds_and_phase, plot_tracking_error
+from .shadow import recorded_shadow
 
 LOG = logging.getLogger("spinner_lab.analysis")
 PHASE_CSV_COLUMNS = (
@@ -23,6 +24,7 @@ PHASE_CSV_COLUMNS = (
     "phi_rad", "phi_smooth_rad", "phi_smooth_folded_rad",
 )
 TRACKING_CSV_COLUMNS = ("t_s", "error_1_rad", "error_2_rad")
+SHADOW_CSV_COLUMNS = ("t_s", "lead_s", "error_rad")
 
 
 def write_phase_csv(path: Path, series: list[PairSeries], results: list[PairResult]) -> None:
@@ -100,3 +102,24 @@ def format_result(result: AnalysisResult) -> list[str]:
         lines.append(f"tracker vs truth: rms {t.rms_rad[0]:.3g}, {t.rms_rad[1]:.3g} rad; "
                      f"max {t.max_abs_rad[0]:.3g}, {t.max_abs_rad[1]:.3g} rad; slips {t.branch_slips}")
     return lines
+
+
+def add_recorded_shadow(out_dir: Path, session: Path, plots: bool = True) -> dict | None:
+    """When the session recorded the live shadow: ``shadow_error.csv`` (SHADOW_CSV_COLUMNS: measured minus
+    predicted phi per frame and lead, s from the first prediction), ``shadow_error.png`` and ``shadow`` in
+    ``summary.yaml``; returns that section (None: no shadow recorded)."""
+    recorded = recorded_shadow(session)
+    if recorded is None:
+        return None
+    np.savetxt(out_dir / "shadow_error.csv", np.column_stack([recorded.t_s, recorded.lead_s, recorded.error_rad]),
+               delimiter=",", header=",".join(SHADOW_CSV_COLUMNS), comments="", fmt="%.17g")
+    section = recorded.summary()
+    if plots:
+        plot_shadow_error(out_dir / "shadow_error.png", recorded.t_s, recorded.lead_s, recorded.error_rad,
+                          section["lead_s"])
+    path = out_dir / "summary.yaml"
+    summary = yaml.safe_load(path.read_text()) or {}
+    summary["shadow"] = section
+    summary["files"] = [*summary.get("files", []), "shadow_error.csv", *(["shadow_error.png"] if plots else [])]
+    path.write_text(yaml.safe_dump(summary, sort_keys=False))
+    return section

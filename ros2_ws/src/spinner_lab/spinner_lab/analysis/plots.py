@@ -107,3 +107,19 @@ def plot_tracking_error(path: Path, tracking: TrackingError) -> Path:
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
+
+
+def plot_shadow_error(path: Path, t_s: np.ndarray, lead_s: np.ndarray, error_rad: np.ndarray,
+                      lead_max_s: float) -> Path:
+    """The live shadow's measured minus predicted phi over the run, coloured by how far ahead it was predicted."""
+    fig, ax = plt.subplots(figsize=(7.0, 3.0))
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.95, bottom=0.17)
+    near = lead_s <= lead_max_s + 1e-6
+    ax.plot(t_s[~near], error_rad[~near], ".", ms=2, color="0.6", label=f"predicted > {lead_max_s:.0f} s ahead")
+    ax.plot(t_s[near], error_rad[near], ".", ms=2, label=f"predicted <= {lead_max_s:.0f} s ahead")
+    ax.set_xlabel("t from the first prediction (s)")
+    ax.set_ylabel("measured - predicted phi (rad)")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path

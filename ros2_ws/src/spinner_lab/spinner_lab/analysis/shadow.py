@@ -276,3 +276,71 @@ def write_shadow(out_dir: Path, reports: dict[str, ShadowReport]) -> Path:
     path = out_dir / "shadow.yaml"
     path.write_text(yaml.safe_dump({name or "session": r.summary() for name, r in reports.items()}, sort_keys=False))
     return path
+
+
+LEAD_S = 30.0
+"""``prediction_rms_rad`` of a recorded shadow: the errors of predictions at most this far ahead (s)."""
+PREDICTION_TOPIC = "shadow/prediction"
+ERROR_TOPIC = "shadow/error"
+
+
+@dataclass(frozen=True)
+class RecordedShadow:
+    """The live shadow's topics of a recording: every error entry (``t_s`` from the first prediction's stamp,
+    ``lead_s``, ``error_rad``, ``diverged`` of its frame) and every prediction's outcome."""
+
+    t_s: np.ndarray
+    lead_s: np.ndarray
+    error_rad: np.ndarray
+    diverged: np.ndarray
+    predictions: list[dict[str, Any]]
+
+    def summary(self) -> dict[str, Any]:
+        """``summary.yaml``'s ``shadow``: ``prediction_rms_rad`` is the RMS of measured minus predicted phi at
+        leads up to ``lead_s`` (30 s, or the horizon if shorter) for the frames after the first revolution
+        (at the last prediction's mean free speed) from the first prediction."""
+        last = self.predictions[-1]
+        horizon = round(max(p["horizon_s"] for p in self.predictions), 6)
+        lead = min(LEAD_S, horizon)
+        speed = float(np.mean(np.abs(last["free_speeds_rad_s"])))
+        revolution = 2.0 * math.pi / speed if speed > 0 else 0.0
+        used = (self.lead_s <= lead + 1e-6) & (self.t_s >= revolution)
+        err = self.error_rad[used]
+        return {"horizon_s": horizon, "lead_s": lead, "predictions": len(self.predictions),
+                "prediction_rms_rad": _num(float(np.sqrt(np.mean(err**2)))) if err.size else None,
+                "prediction_max_abs_rad": _num(float(np.max(np.abs(err)))) if err.size else None,
+                "compared": int(err.size),
+                "prediction_rms_all_leads_rad": _num(float(np.sqrt(np.mean(self.error_rad**2)))),
+                "diverged_frames": int(np.sum(self.diverged)),
+                "final_mode": last["mode"], "final_mean_phase_rad": _num(last["mean_phase_rad"]),
+                "final_time_to_lock_s": _num(last["time_to_lock_s"]),
+                "free_speeds_rad_s": [float(w) for w in last["free_speeds_rad_s"]], "fitted": last["fitted"],
+                "cpu_s_per_prediction": float(np.mean([p["cpu_s"] for p in self.predictions]))}
+
+
+def recorded_shadow(path: Path) -> RecordedShadow | None:
+    """The live shadow's recorded topics of a session (None when it recorded no prediction)."""
+    reader = SessionReader(resolve_bag(path).bag)
+    names = {n.rstrip("/").lstrip("/"): n for n in reader.topics()}
+    wanted = {names[t]: t for t in (PREDICTION_TOPIC, ERROR_TOPIC) if t in names}
+    if PREDICTION_TOPIC not in wanted.values():
+        return None
+    predictions, errors = [], []
+    for m in reader.decoded_messages(set(wanted)):
+        msg = m.message
+        stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        if wanted[m.topic] == PREDICTION_TOPIC:
+            predictions.append({"stamp_ns": stamp, "horizon_s": float(msg.horizon_s), "mode": str(msg.mode_name),
+                                "mean_phase_rad": float(msg.mean_phase_rad),
+                                "time_to_lock_s": float(msg.time_to_lock_s), "fitted": bool(msg.fitted),
+                                "free_speeds_rad_s": [float(w) for w in msg.free_speeds_rad_s],
+                                "cpu_s": float(msg.cpu_s)})
+        else:
+            errors += [(stamp, float(lead), float(e), bool(msg.diverged)) for lead, e in zip(msg.lead_s, msg.error_rad,
+                                                                                              strict=True)]
+    if not predictions:
+        return None
+    predictions.sort(key=lambda p: p["stamp_ns"])
+    t0 = predictions[0]["stamp_ns"]
+    rows = np.array(sorted(errors), dtype=float).reshape(-1, 4)
+    return RecordedShadow((rows[:, 0] - t0) / 1e9, rows[:, 1], rows[:, 2], rows[:, 3].astype(bool), predictions)

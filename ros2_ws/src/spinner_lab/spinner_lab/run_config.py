@@ -193,11 +193,10 @@ def from_dict(raw: Any, base_dir: Path | None = None) -> RunConfig:
             node_params[name] = reader(checked)
         except ConfigError as exc:
             problems += exc.problems
-    if "sim" in node_params:
-        try:
-            node_params["shadow"] = shadow_section.shadow_parameters(checked, node_params["sim"])
-        except ConfigError as exc:
-            problems += exc.problems
+    try:
+        node_params["shadow"] = shadow_section.shadow_parameters(checked, node_params.get("sim", {}))
+    except ConfigError as exc:
+        problems += exc.problems
     if own["mode"] == "hardware" and "tracker" in node_params:  # the designs' outlines: the tracker's reference
         node_params["tracker"]["outline_paths"] = [str(outline_file(s["design"])) for s in description["spinners"]]
     if own["mode"] == "sim" and {"tracker", "sim"} <= set(node_params):

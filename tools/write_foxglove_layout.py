@@ -2,7 +2,7 @@
 
 Built with foxglove-sdk's typed layouts, so that a panel or field name the app does not know
 fails here instead of in the viewer. Panels: the camera (JPEG) with the tracker's detections;
-phi and its one-revolution mean; the folded mean between the in-phase (0) and anti-phase
+phi and its one-revolution mean, and the shadow simulation's predicted phi when the run has one; the folded mean between the in-phase (0) and anti-phase
 (pi/3) lines; Omega 1 and Omega 2; gamma measured vs set; the shaker's state and the sync mode
 over time; the set-point parameters. Run after changing a topic or field of the view:
 
@@ -47,7 +47,8 @@ def layout() -> Layout:
         image_topic="/camera/view/compressed",
         annotations={"/camera/view/detections": ImageAnnotationSettings(visible=True)})))
     phi = _plot("phi and its one-revolution mean (rad)", ("/sync/state.phi_rad", "phi"),
-                ("/sync/state.phi_mean_rad", "one-revolution mean"))
+                ("/sync/state.phi_mean_rad", "one-revolution mean"),
+                ("/shadow/error.phi_predicted_rad[0]", "shadow's prediction (the earliest covering the frame)"))
     folded = _plot("folded mean phase (rad): 0 in-phase, pi/3 anti-phase", ("/sync/state.phi_mean_folded_rad",
                                                                             "folded mean"),
                    min_y_value=0.0, max_y_value=math.pi / 3)

@@ -10,7 +10,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[4]
 MSG = ROOT / "spinner_interfaces" / "msg"
-TOPIC_TYPES = {"/sync/state": "SyncState", "/shaker/state": "ShakerState", "/spinners/state": "SpinnerStateArray"}
+TOPIC_TYPES = {"/sync/state": "SyncState", "/shaker/state": "ShakerState", "/spinners/state": "SpinnerStateArray",
+               "/shadow/error": "ShadowError"}
 
 
 def _fields(type_name: str) -> set[str]:

@@ -2,9 +2,10 @@
 
 Built with foxglove-sdk's typed layouts, so that a panel or field name the app does not know
 fails here instead of in the viewer. Panels: the camera (JPEG) with the tracker's detections;
-phi and its one-revolution mean, and the shadow simulation's predicted phi when the run has one; the folded mean between the in-phase (0) and anti-phase
-(pi/3) lines; Omega 1 and Omega 2; gamma measured vs set; the shaker's state and the sync mode
-over time; the set-point parameters. Run after changing a topic or field of the view:
+phi and its one-revolution mean, and the shadow simulation's predicted phi when the run has
+one; the folded mean between the in-phase (0) and anti-phase (pi/3) lines; Omega 1 and Omega 2;
+gamma measured vs set; the shaker's state and the sync mode over time; the set-point parameters.
+Run after changing a topic or field of the view:
 
     python tools/write_foxglove_layout.py [OUT]
 """

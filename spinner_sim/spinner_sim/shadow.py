@@ -246,7 +246,7 @@ class Shadow:
                 horizon_s: float | None = None) -> ShadowStep:
         """One measured frame (time order): compare it with the predictions covering it, fit, and predict from it
         when ``predict`` says so (None: on the schedule, once per ``period_s``), ``horizon_s`` ahead (None: the
-        settings')."""
+        settings'). Before any :meth:`drive`, the believed drive (``params.drive``) is taken as steady."""
         theta = np.asarray(theta_rad, dtype=float)
         omega = np.asarray(omega_rad_s, dtype=float)
         if theta.shape != (self.params.n,) or omega.shape != (self.params.n,):

@@ -326,7 +326,11 @@ def recorded_shadow(path: Path) -> RecordedShadow | None:
     if PREDICTION_TOPIC not in wanted.values():
         return None
     predictions, errors = [], []
-    for m in reader.decoded_messages(set(wanted)):
+    try:
+        messages = list(reader.decoded_messages(set(wanted)))
+    except (OSError, ValueError, EOFError):  # a damaged recording: the session's analysis reports it
+        return None
+    for m in messages:
         msg = m.message
         stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         if wanted[m.topic] == PREDICTION_TOPIC:

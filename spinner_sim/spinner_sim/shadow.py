@@ -243,10 +243,12 @@ class Shadow:
             self.fit = self._new_fit()
 
     def measure(self, t_s: float, theta_rad: np.ndarray, omega_rad_s: np.ndarray, predict: bool | None = None,
-                horizon_s: float | None = None) -> ShadowStep:
+                horizon_s: float | None = None, unwrap_reset: bool = False) -> ShadowStep:
         """One measured frame (time order): compare it with the predictions covering it, fit, and predict from it
         when ``predict`` says so (None: on the schedule, once per ``period_s``), ``horizon_s`` ahead (None: the
-        settings'). Before any :meth:`drive`, the believed drive (``params.drive``) is taken as steady."""
+        settings'). Before any :meth:`drive`, the believed drive (``params.drive``) is taken as steady.
+        ``unwrap_reset``: the tracker restarted an angle's unwrapping at this frame (its angle jumped by a
+        multiple of 2 pi/3): the fit's window restarts here."""
         theta = np.asarray(theta_rad, dtype=float)
         omega = np.asarray(omega_rad_s, dtype=float)
         if theta.shape != (self.params.n,) or omega.shape != (self.params.n,):
@@ -257,6 +259,8 @@ class Shadow:
         if self.fit is None:
             self.drive(self.params.drive.frequency_hz, self.params.drive.gamma_g)
         step = ShadowStep(comparisons=self._compare(t_s, float(theta[1] - theta[0])))
+        if unwrap_reset:
+            self.fit = self._new_fit()
         self.fit.add(t_s, theta, omega)
         self.last = (t_s, theta, omega)
         if predict is None:

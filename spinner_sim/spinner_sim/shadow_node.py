@@ -79,7 +79,8 @@ class ShadowNode(Node):
         theta = np.array([by_id[i].theta_rad for i in range(1, self.n + 1)])
         omega = np.array([by_id[i].omega_rad_s for i in range(1, self.n + 1)])
         try:
-            step = self.shadow.measure((stamp_ns - self.t0_ns) / 1e9, theta, omega)
+            step = self.shadow.measure((stamp_ns - self.t0_ns) / 1e9, theta, omega, unwrap_reset=any(
+                by_id[i].unwrap_reset for i in range(1, self.n + 1)))
         except ValueError as exc:  # out of order, or a state the model cannot start from
             self.get_logger().warn(f"frame skipped: {exc}")
             return

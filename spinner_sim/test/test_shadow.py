@@ -21,8 +21,9 @@ REVOLUTION_S = 2.0 * math.pi / 0.19
 LEAD_S = 30.0
 
 
-def shadow_run(plant_speeds, theta0, fit=True):
-    """Feed a shadow with a simulated plant's frames; (shadow, comparisons, predictions, diverged per frame)."""
+def shadow_run(plant_speeds, theta0, fit=True, reset_at_s=None):
+    """Feed a shadow with a simulated plant's frames; (shadow, comparisons, predictions, diverged per frame).
+    ``reset_at_s``: from then on the tracker reports spinner 2 a third of a turn on (an unwrap reset)."""
     spinners = tuple(dataclasses.replace(s, free_speed_rad_s=w, theta0_rad=th)
                      for s, w, th in zip(BELIEF.spinners, plant_speeds, theta0, strict=True))
     plant = SimRig(BELIEF.replace(spinners=spinners))
@@ -32,7 +33,11 @@ def shadow_run(plant_speeds, theta0, fit=True):
     comparisons, predictions, diverged = [], [], []
     for k in range(round(RUN_S * FPS) + 1):
         plant.advance_to(k / FPS)
-        step = shadow.measure(k / FPS, plant.theta_rad, plant.omega_rad_s)
+        theta, reset = plant.theta_rad, False
+        if reset_at_s is not None and k / FPS >= reset_at_s:
+            theta[1] += 2 * math.pi / 3
+            reset = k == math.ceil(reset_at_s * FPS)
+        step = shadow.measure(k / FPS, theta, plant.omega_rad_s, unwrap_reset=reset)
         comparisons += step.comparisons
         predictions += [step.prediction] if step.prediction else []
         diverged.append(step.diverged)
@@ -96,3 +101,10 @@ def test_time_to_lock_counts_from_the_start_until_phi_stays_near_the_mode():
     assert time_to_lock(t, np.zeros(10), "in-phase", 0.0) == 0.0
     assert math.isnan(time_to_lock(t, phi, "drift", math.nan))
     assert math.isnan(time_to_lock(t, phi[::-1], "in-phase", 0.0))  # leaves the mode at the end
+
+
+def test_an_unwrap_reset_restarts_the_fit_and_is_no_prediction_error():
+    shadow, comparisons, predictions, diverged = shadow_run((0.19, 0.19), (0.0, 0.8), reset_at_s=50.0)
+    assert max(abs(c.error_rad) for c in comparisons if c.t_s > REVOLUTION_S) < 0.01  # modulo 2 pi/3
+    assert all(p.free_speeds_rad_s == pytest.approx([0.19, 0.19], rel=0.01) for p in predictions)
+    assert shadow.fit.first[0] == pytest.approx(50.0, abs=1 / FPS) and not any(diverged)

@@ -56,7 +56,7 @@ def main() -> None:
     for k in range(frames):
         step = shadow.measure(k / FPS, theta[k], omega[k])
         if step.prediction is not None:
-            predictions.append(step.prediction.wall_s)
+            predictions.append(step.prediction.cpu_s)
     shadow_cpu = time.process_time() - start
     per_frame = (shadow_cpu - sum(predictions)) / frames
     load = os.getloadavg()

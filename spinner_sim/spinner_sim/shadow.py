@@ -97,7 +97,7 @@ class Prediction:
     came from the fit; ``mode`` / ``mean_phase_rad``: the predicted record classified
     (:func:`spinner_common.phase.classify`); ``time_to_lock_s``: from t0 until phi
     stays within pi/12 of the predicted mode's phase (0 if it already is, NaN if it
-    does not within the horizon or the pair drifts); ``wall_s``: the CPU time it took.
+    does not within the horizon or the pair drifts); ``cpu_s``: the CPU time it took (process time, s).
     """
 
     t0_s: float
@@ -112,7 +112,7 @@ class Prediction:
     mode: str
     mean_phase_rad: float
     time_to_lock_s: float
-    wall_s: float
+    cpu_s: float
 
     @property
     def horizon_s(self) -> float:
@@ -330,7 +330,7 @@ class Shadow:
         return Prediction(t0_s=t0, t_s=t0 + offsets, theta_rad=th, omega_rad_s=om, phi_rad=phi,
                           free_speeds_rad_s=free, fitted=fitted, frequency_hz=self.frequency_hz,
                           gamma_g=self.gamma_g, mode=mode, mean_phase_rad=mean_phase, time_to_lock_s=lock,
-                          wall_s=time.process_time() - start)
+                          cpu_s=time.process_time() - start)
 
     # --- judging ---------------------------------------------------------------------------
     def _compare(self, t_s: float, phi_measured: float) -> list[Comparison]:

@@ -41,7 +41,7 @@ def prediction_message(p: Prediction, header: Header) -> ShadowPrediction:
         header=header, horizon_s=p.horizon_s, t_offset_s=(p.t_s - p.t0_s).tolist(), phi_rad=p.phi_rad.tolist(),
         free_speeds_rad_s=[float(w) for w in p.free_speeds_rad_s], fitted=p.fitted, frequency_hz=p.frequency_hz,
         gamma_g=p.gamma_g, mode_name=p.mode, mean_phase_rad=p.mean_phase_rad, time_to_lock_s=p.time_to_lock_s,
-        cpu_s=p.wall_s)
+        cpu_s=p.cpu_s)
 
 
 class ShadowNode(Node):

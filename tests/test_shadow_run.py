@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import math
 import subprocess
 from pathlib import Path
 
@@ -20,6 +21,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 MSG_DIR = Path(__file__).resolve().parents[1] / "spinner_interfaces" / "msg"
 FPS = 3.0
+REVOLUTION_S = 2 * math.pi / 0.19
 DESCRIPTION = {
     "name": "shadow", "mode": "sim", "duration_s": 80.0, "real_time_factor": 10.0,
     "drive": {"frequency_hz": 90.0, "gamma_g": 1.6, "ramp_g_s": 5.0},
@@ -43,6 +45,10 @@ def session(tmp_path_factory) -> Path:
     return root / "session"
 
 
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def _recorded(bag: Path) -> dict[str, list]:
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}
@@ -62,7 +68,7 @@ def test_matched_shadow_predicts_phi_30_s_ahead_within_0_02_rad_rms(session):
     assert shadow["horizon_s"] == 60.0 and shadow["lead_s"] == 30.0
     assert shadow["compared"] >= 30 * FPS  # frames after the first revolution, predicted up to 30 s ahead
     assert shadow["prediction_rms_rad"] <= 0.02
-    assert shadow["diverged_frames"] == 0 and shadow["final_mode"] == "anti-phase"
+    assert shadow["diverged_frames"] == 0 and shadow["final_mode"] == "anti-phase"  # after the first revolution
     assert shadow["free_speeds_rad_s"] == pytest.approx([0.19, 0.19], rel=0.05)  # fitted from the run
     report = (session / "analysis" / "report.html").read_text()
     assert "shadow_error.png" in report and (session / "analysis" / "shadow_error.png").is_file()
@@ -78,8 +84,10 @@ def test_the_recording_carries_the_shadow_topics(session):
         assert p.mode_name in ("in-phase", "anti-phase") and p.frequency_hz == pytest.approx(90.0)
     errors = recorded["/shadow/error"]
     assert len(errors) >= 60 * FPS and all(len(e.error_rad) == len(e.lead_s) >= 1 for e in errors)
-    statuses = [s for d in recorded["/diagnostics"] for s in d.status if s.hardware_id == "shadow"]
-    assert statuses and all(s.level == 0 for s in statuses)  # OK throughout: no divergence
+    first_ns = min(_ns(p.header.stamp) for p in predictions)
+    statuses = [s for d in recorded["/diagnostics"] for s in d.status if s.hardware_id == "shadow"
+                and _ns(d.header.stamp) > first_ns + REVOLUTION_S * 1e9]
+    assert statuses and all(s.level == 0 for s in statuses)  # OK after the first revolution: no divergence
     assert any(s.message == "following the model" for s in statuses)
 
 

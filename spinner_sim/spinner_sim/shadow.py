@@ -26,12 +26,15 @@ measurements since the drive last changed (window [t_a, t_b] of length T), gives
 with the wave torque tau_n evaluated by the model at the measured angles (trapezoid
 rule over the frames, at the measured drive). It uses no derivative of a measured
 signal, so tracker noise averages out over the window; the speed term is weighted by
-tau_nu / T (0.53 s / 60 s). Until the window spans ``fit_min_s``, and with ``fit``
-off, the shadow uses the believed free speeds (the rig's calibrated ones, scaled to the
-drive by the calibrated law Omega_ref (gamma / gamma_ref)^p). A drive change (frequency
-by more than 0.05 Hz or acceleration by more than ``drive_tolerance`` relative) restarts
-the window; while the shaker ramps (not steady) no prediction is made. Times are
-seconds on the measurement's clock; angles in rad; speeds rad/s.
+tau_nu / T (0.53 s / 30 s). The window holds the frames of the last ``fit_window_s``
+(30 s) measured while the shaker held one drive: it restarts when the drive changes
+(frequency by more than 0.05 Hz or acceleration by more than ``drive_tolerance``
+relative) or stops being steady (a ramp), so a start-up or a drive the plant took up
+late leaves the fit after ``fit_window_s``. Until the window spans ``fit_min_s``, and
+with ``fit`` off, the shadow uses the believed free speeds (the rig's calibrated ones,
+scaled to the drive by the calibrated law Omega_ref (gamma / gamma_ref)^p). While the
+shaker ramps (not steady) no prediction is made. Times are seconds on the
+measurement's clock; angles in rad; speeds rad/s.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,7 +66,8 @@ class ShadowSettings:
     ``horizon_s``: how far ahead each prediction reaches; ``frame_rate_hz``: the
     tracker's rate (the predicted instants); ``period_s``: time between predictions
     (None: one revolution at the mean |fitted free speed|); ``fit``: fit the free speeds
-    from the run so far; ``fit_min_s``: the shortest fit window used; ``tolerance_rad``
+    from the run so far, over the last ``fit_window_s`` at most; ``fit_min_s``: the shortest fit window used;
+    ``tolerance_rad``
     and ``divergence_s``: the error RMS over that much measured time above which the
     shadow flags a divergence (needs errors spanning at least half of it);
     ``drive_tolerance``: relative acceleration change that restarts the fit.
@@ -73,12 +78,14 @@ class ShadowSettings:
     period_s: float | None = None
     fit: bool = True
     fit_min_s: float = 10.0
+    fit_window_s: float = 30.0
     tolerance_rad: float = 0.1
     divergence_s: float = 30.0
     drive_tolerance: float = 0.02
 
     def __post_init__(self) -> None:
-        for name in ("horizon_s", "frame_rate_hz", "fit_min_s", "tolerance_rad", "divergence_s", "drive_tolerance"):
+        for name in ("horizon_s", "frame_rate_hz", "fit_min_s", "fit_window_s", "tolerance_rad", "divergence_s",
+                     "drive_tolerance"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be > 0, got {value!r}")
@@ -168,35 +175,36 @@ def time_to_lock(t_s: np.ndarray, phi_rad: np.ndarray, mode: str, mean_phase_rad
 
 
 class FreeSpeedFit:
-    """The free speeds from the measurements under one drive (the integral of the equation of motion, see the
-    module's docstring); ``add`` each frame in time order, ``speeds`` once ``span_s`` > 0."""
+    """The free speeds from the frames of the last ``window_s`` under one drive (the integral of the equation of
+    motion, see the module's docstring); ``add`` each frame in time order, ``speeds`` once ``span_s`` > 0."""
 
-    def __init__(self, model: SpinnerModel, torque_scale: float, tau_nu_s: float, inertia_g_mm2: float) -> None:
+    def __init__(self, model: SpinnerModel, torque_scale: float, tau_nu_s: float, inertia_g_mm2: float,
+                 window_s: float) -> None:
         self.model, self.torque_scale = model, torque_scale
-        self.tau_nu_s, self.inertia_g_mm2 = tau_nu_s, inertia_g_mm2
-        self.first: tuple[float, np.ndarray, np.ndarray] | None = None
-        self.last: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.torque_integral = 0.0
+        self.tau_nu_s, self.inertia_g_mm2, self.window_s = tau_nu_s, inertia_g_mm2, window_s
+        self.frames: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = deque()
+        # (t_s, theta, omega, torque, integral of the torque from the first frame ever added to t_s)
 
     @property
     def span_s(self) -> float:
-        return 0.0 if self.first is None or self.last is None else self.last[0] - self.first[0]
+        return self.frames[-1][0] - self.frames[0][0] if self.frames else 0.0
 
     def add(self, t_s: float, theta_rad: np.ndarray, omega_rad_s: np.ndarray) -> None:
         tau = self.model.torques(theta_rad) * self.torque_scale if self.torque_scale > 0.0 else np.zeros(theta_rad.size)
-        if self.first is None:
-            self.first = (t_s, theta_rad, omega_rad_s)
-        else:
-            t_prev, _, _, tau_prev = self.last
-            self.torque_integral = self.torque_integral + 0.5 * (tau + tau_prev) * (t_s - t_prev)
-        self.last = (t_s, theta_rad, omega_rad_s, tau)
+        integral = np.zeros(theta_rad.size)
+        if self.frames:
+            t_prev, _, _, tau_prev, integral_prev = self.frames[-1]
+            integral = integral_prev + 0.5 * (tau + tau_prev) * (t_s - t_prev)
+        self.frames.append((t_s, theta_rad, omega_rad_s, tau, integral))
+        while t_s - self.frames[0][0] > self.window_s + 1e-9:
+            self.frames.popleft()
 
     def speeds(self) -> np.ndarray:
         """Fitted free speeds (N,), rad/s, at the drive the frames were measured under."""
-        (t_a, th_a, om_a), (t_b, th_b, om_b, _) = self.first, self.last
+        (t_a, th_a, om_a, _, i_a), (t_b, th_b, om_b, _, i_b) = self.frames[0], self.frames[-1]
         span = t_b - t_a
         return ((th_b - th_a) + self.tau_nu_s * (om_b - om_a)) / span \
-            - (self.tau_nu_s / self.inertia_g_mm2) * self.torque_integral / span
+            - (self.tau_nu_s / self.inertia_g_mm2) * (i_b - i_a) / span
 
 
 class Shadow:
@@ -232,15 +240,15 @@ class Shadow:
         """The measured drive (Hz, g) from now on; a change beyond the tolerances restarts the fit. ``steady``:
         whether the shaker holds it (not ramping): the shadow predicts only under a steady drive, as it holds
         the drive constant over the horizon."""
-        self.steady = bool(steady)
         if not (math.isfinite(frequency_hz) and frequency_hz > 0.0):
             raise ValueError(f"drive frequency must be > 0 Hz, got {frequency_hz!r}")
         gamma_g = max(0.0, float(gamma_g)) if math.isfinite(gamma_g) else 0.0
         moved = (abs(frequency_hz - self.frequency_hz) > self.assumption.f_tolerance_hz
                  or abs(gamma_g - self.gamma_g) > self.settings.drive_tolerance * max(self.gamma_g, 1e-9))
-        if moved or self.fit is None:
+        if moved or self.fit is None or (steady and not self.steady):
             self.frequency_hz, self.gamma_g = float(frequency_hz), gamma_g
             self.fit = self._new_fit()
+        self.steady = bool(steady)
 
     def measure(self, t_s: float, theta_rad: np.ndarray, omega_rad_s: np.ndarray, predict: bool | None = None,
                 horizon_s: float | None = None, unwrap_reset: bool = False) -> ShadowStep:
@@ -261,7 +269,8 @@ class Shadow:
         step = ShadowStep(comparisons=self._compare(t_s, float(theta[1] - theta[0])))
         if unwrap_reset:
             self.fit = self._new_fit()
-        self.fit.add(t_s, theta, omega)
+        if self.steady:
+            self.fit.add(t_s, theta, omega)
         self.last = (t_s, theta, omega)
         if predict is None:
             predict = t_s - self.last_prediction_t_s >= self.period_s() - 0.5 / self.settings.frame_rate_hz
@@ -279,7 +288,8 @@ class Shadow:
             self._model = SpinnerModel(self.params.replace(drive=drive), torques=self.method_torques)
             self._model_frequency_hz = self.frequency_hz
         scale = (self.gamma_g / self.assumption.gamma_ref_g) ** 2
-        return FreeSpeedFit(self._model, scale, self.params.tau_nu_s, self.params.inertia_g_mm2)
+        return FreeSpeedFit(self._model, scale, self.params.tau_nu_s, self.params.inertia_g_mm2,
+                            self.settings.fit_window_s)
 
     def believed_free_speeds_rad_s(self) -> np.ndarray:
         """The calibrated free speeds at the present drive (N,), rad/s."""

@@ -107,4 +107,21 @@ def test_an_unwrap_reset_restarts_the_fit_and_is_no_prediction_error():
     shadow, comparisons, predictions, diverged = shadow_run((0.19, 0.19), (0.0, 0.8), reset_at_s=50.0)
     assert max(abs(c.error_rad) for c in comparisons if c.t_s > REVOLUTION_S) < 0.01  # modulo 2 pi/3
     assert all(p.free_speeds_rad_s == pytest.approx([0.19, 0.19], rel=0.01) for p in predictions)
-    assert shadow.fit.first[0] == pytest.approx(50.0, abs=1 / FPS) and not any(diverged)
+    after = next(p for p in predictions if p.t0_s > 50.0)  # fitted from the reset on only (or not at all)
+    assert after.fitted == (after.t0_s - 50.0 >= shadow.settings.fit_min_s) and not any(diverged)
+
+
+def test_no_prediction_and_no_fit_while_the_shaker_ramps():
+    spinners = tuple(dataclasses.replace(s, theta0_rad=th) for s, th in zip(BELIEF.spinners, (0.0, 0.8), strict=True))
+    plant = SimRig(BELIEF.replace(spinners=spinners))
+    plant.reset()
+    shadow = Shadow(BELIEF, settings=ShadowSettings(frame_rate_hz=FPS, fit_min_s=10.0))
+    made = []
+    for k in range(round(45 * FPS) + 1):
+        t = k / FPS
+        shadow.drive(90.0, 1.6, steady=t >= 20.0)  # ramping (not HOLDING) until 20 s
+        plant.advance_to(t)
+        step = shadow.measure(t, plant.theta_rad, plant.omega_rad_s)
+        made += [step.prediction] if step.prediction else []
+    assert made[0].t0_s == pytest.approx(20.0) and not made[0].fitted  # the first steady frame, no fit yet
+    assert shadow.fit.frames[0][0] == pytest.approx(20.0)  # the window starts with the hold

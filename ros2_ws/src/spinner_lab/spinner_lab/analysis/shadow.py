@@ -5,7 +5,9 @@ core (:class:`spinner_sim.shadow.Shadow`: the free speeds fitted from the frames
 from the frame at ``start_s`` (60 s) and at every later revolution it predicts the rest of the record. Each
 prediction is judged the way the record is: the record up to the prediction's start followed by the prediction
 is analysed by :func:`.pair.analyze_pair` (same smoothing window), and its mode compared with the observed
-record's mode. ROS-free.
+record's mode. The free speeds are fitted from the whole record so far for the authors' data, and for a
+session over the window its run gave its shadow (``shadow.fit_window_s``, default 30 s), as the live shadow did.
+ROS-free.
 
 Records without per-spinner angles (the authors' bistability trials hold phi only): theta_1 is not recorded, so
 it is taken as turning at the believed free speed, theta_1 = Omega t, and theta_2 = theta_1 + phi; the speeds of
@@ -30,7 +32,7 @@ from spinner_sim.node_params import rig_params
 from spinner_sim.params import SimParams
 from spinner_sim.rig import HOLDING_SHAKER_STATE, DriveAssumption, measured_drive
 from spinner_sim.shadow import Shadow, ShadowSettings, wrap_phase
-from spinner_sim.shadow_params import defaults
+from spinner_sim.shadow_params import defaults, shadow_parameters
 
 from spinner_sim import run_section as sim_section
 
@@ -169,12 +171,14 @@ def record_states(series: PairSeries, believed_speed_rad_s: float) -> tuple[np.n
 
 def shadow_record(series: PairSeries, params: SimParams, assumption: DriveAssumption | None = None,
                   drive: list[tuple[float, float, float, bool]] | None = None, window: int | None = None,
-                  start_s: float = START_S, method_torques: str = "direct") -> RecordShadow:
+                  start_s: float = START_S, method_torques: str = "direct",
+                  fit_window_s: float | None = None) -> RecordShadow:
     """Predict ``series`` from its first ``start_s`` and every later revolution (see the module's docstring).
 
     ``params``: the believed rig (its drive is the steady drive of the whole record unless ``drive`` lists
     (t_s, frequency_hz, gamma_g, steady) changes on the record's clock); ``window``: the smoothing window of the
-    observed record's analysis (None: one revolution).
+    observed record's analysis (None: one revolution); ``fit_window_s``: the free-speed fit's window (None: the
+    whole record so far).
     """
     cpu = time.process_time()
     t = series.t_s
@@ -185,7 +189,8 @@ def shadow_record(series: PairSeries, params: SimParams, assumption: DriveAssump
     believed = float(np.mean([abs(s.free_speed_rad_s) for s in params.spinners]))
     theta, omega, warnings = record_states(series, believed)
     observed = analyze_pair(series, window)
-    shadow = Shadow(params, assumption, ShadowSettings(frame_rate_hz=fps), method_torques)
+    window_s = float(t[-1] - t[0]) + 1.0 if fit_window_s is None else fit_window_s
+    shadow = Shadow(params, assumption, ShadowSettings(frame_rate_hz=fps, fit_window_s=window_s), method_torques)
     changes = sorted(drive or [(t[0], params.drive.frequency_hz, params.drive.gamma_g, True)])
     revolution_s = 2.0 * math.pi / believed
     next_start = t[0] + start_s
@@ -233,22 +238,26 @@ def shadow_authors_data(data_dir: Path) -> dict[str, ShadowReport]:
 
 
 def shadow_session(path: Path, pair: tuple[int, int] | None = None) -> ShadowReport:
-    """The shadow of a recorded session: the believed rig from its run description (the simulator's reading of
-    it: :mod:`spinner_sim.shadow_params`), the drive from its recorded ``shaker/state`` (else the description's)."""
+    """The shadow of a recorded session: the believed rig and the shadow's settings from its run description (as
+    the run read them: :mod:`spinner_sim.shadow_params`), the drive from its recorded ``shaker/state`` (else the
+    description's)."""
     states, _, run_yaml, warnings = read_session_states(path)
     if run_yaml is None:
         raise ValueError(f"{path}: no run.yaml beside the recording: the rig the shadow believes is unknown")
     try:
         run = session_description(yaml.safe_load(run_yaml.read_text(encoding="utf-8")))
         run["spinners"] = sim_section.spinners_of(run)
-        values = {**defaults(), **sim_section.sim_parameters(run)}
+        sim = sim_section.sim_parameters(run)
+        own = shadow_parameters({**run, "shadow": {**(run.get("shadow") or {}), "enabled": True}}, sim)
+        values = {**defaults(), **sim, **own}
         params = rig_params(values)
     except (OSError, yaml.YAMLError, ValueError) as exc:
         raise ValueError(f"{run_yaml}: no usable run description for the shadow: {exc}") from None
     series, stamps, _ = pair_from_states(states, None, STATE_TOPIC, warnings, pair)
     drive = [((ns - stamps[0]) / 1e9, f, g, hold) for ns, f, g, hold in read_drive(path, params.drive.frequency_hz)]
     record = shadow_record(series, params, DriveAssumption(values["gamma_ref_g"], values["free_speed_exponent"]),
-                           drive or None, method_torques=values["method_torques"])
+                           drive or None, method_torques=values["method_torques"],
+                           fit_window_s=values["fit_window_s"])
     record = dataclasses.replace(record, warnings=(*record.warnings, *warnings))
     return ShadowReport(str(path), [record])
 
@@ -298,7 +307,8 @@ class RecordedShadow:
     def summary(self) -> dict[str, Any]:
         """``summary.yaml``'s ``shadow``: ``prediction_rms_rad`` is the RMS of measured minus predicted phi at
         leads up to ``lead_s`` (30 s, or the horizon if shorter) for the frames after the first revolution
-        (at the last prediction's mean free speed) from the first prediction."""
+        (at the last prediction's mean free speed) from the first prediction; ``diverged_frames`` counts the
+        frames flagged as diverged after that first revolution."""
         last = self.predictions[-1]
         horizon = round(max(p["horizon_s"] for p in self.predictions), 6)
         lead = min(LEAD_S, horizon)
@@ -311,7 +321,7 @@ class RecordedShadow:
                 "prediction_max_abs_rad": _num(float(np.max(np.abs(err)))) if err.size else None,
                 "compared": int(err.size),
                 "prediction_rms_all_leads_rad": _num(float(np.sqrt(np.mean(self.error_rad**2)))),
-                "diverged_frames": int(np.sum(self.diverged)),
+                "diverged_frames": int(np.unique(self.t_s[self.diverged & (self.t_s >= revolution)]).size),
                 "final_mode": last["mode"], "final_mean_phase_rad": _num(last["mean_phase_rad"]),
                 "final_time_to_lock_s": _num(last["time_to_lock_s"]),
                 "free_speeds_rad_s": [float(w) for w in last["free_speeds_rad_s"]], "fitted": last["fitted"],

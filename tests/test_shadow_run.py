@@ -23,7 +23,7 @@ MSG_DIR = Path(__file__).resolve().parents[1] / "spinner_interfaces" / "msg"
 FPS = 3.0
 REVOLUTION_S = 2 * math.pi / 0.19
 DESCRIPTION = {
-    "name": "shadow", "mode": "sim", "duration_s": 80.0, "real_time_factor": 10.0,
+    "name": "shadow", "mode": "sim", "duration_s": 80.0, "real_time_factor": 8.0,
     "drive": {"frequency_hz": 90.0, "gamma_g": 1.6, "ramp_g_s": 5.0},
     "spinners": [{"design": "main", "chirality": 1, "position_mm": [-14.0, 0.0], "free_speed_rad_s": 0.19,
                   "theta0_rad": 0.0},

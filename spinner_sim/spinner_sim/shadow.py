@@ -26,8 +26,8 @@ measurements since the drive last changed (window [t_a, t_b] of length T), gives
 with the wave torque tau_n evaluated by the model at the measured angles (trapezoid
 rule over the frames, at the measured drive). It uses no derivative of a measured
 signal, so tracker noise averages out over the window; the speed term is weighted by
-tau_nu / T (0.53 s / 30 s). The window holds the frames of the last ``fit_window_s``
-(30 s) measured while the shaker held one drive: it restarts when the drive changes
+tau_nu / T (0.53 s / 20 s). The window holds the frames of the last ``fit_window_s``
+(20 s) measured while the shaker held one drive: it restarts when the drive changes
 (frequency by more than 0.05 Hz or acceleration by more than ``drive_tolerance``
 relative) or stops being steady (a ramp), so a start-up or a drive the plant took up
 late leaves the fit after ``fit_window_s``. Until the window spans ``fit_min_s``, and
@@ -78,7 +78,7 @@ class ShadowSettings:
     period_s: float | None = None
     fit: bool = True
     fit_min_s: float = 10.0
-    fit_window_s: float = 30.0
+    fit_window_s: float = 20.0
     tolerance_rad: float = 0.1
     divergence_s: float = 30.0
     drive_tolerance: float = 0.02

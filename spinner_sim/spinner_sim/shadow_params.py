@@ -6,7 +6,7 @@ read the way the simulator reads them (:func:`spinner_sim.node_params.rig_params
 it predicts and judges (:class:`spinner_sim.shadow.ShadowSettings`).
 
 Run section (owned here): ``shadow: {enabled: false, horizon_s: 60, period_s: 0, fit: true, fit_min_s: 10,
-fit_window_s: 30, tolerance_rad: 0.1, divergence_s: 30}``; off unless ``enabled`` (hardware and emulated runs
+fit_window_s: 20, tolerance_rad: 0.1, divergence_s: 30}``; off unless ``enabled`` (hardware and emulated runs
 included: not on by default yet). Its belief comes from the simulator's reading of the same run description
 (``spinners``, ``sim``, ``drive``, ``camera.frame_rate_hz``): in a simulated run the plant's own parameters
 (matched), on the rig its calibrated ones.
@@ -35,7 +35,7 @@ OWN_PARAMS = [
               0.0, 3600.0),
     ParamSpec("fit", True, "fit the free speeds from the run so far (false: the calibrated ones)"),
     ParamSpec("fit_min_s", 10.0, "shortest stretch under one drive the free speeds are fitted from, s", 0.1, 3600.0),
-    ParamSpec("fit_window_s", 30.0, "the free speeds are fitted from the last this many seconds under a steady drive",
+    ParamSpec("fit_window_s", 20.0, "the free speeds are fitted from the last this many seconds under a steady drive",
               1.0, 36000.0),
     ParamSpec("tolerance_rad", 0.1, "prediction error RMS above which a sustained error is a divergence, rad",
               1e-4, 1.0472),

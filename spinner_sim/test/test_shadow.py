@@ -117,7 +117,7 @@ def test_no_prediction_and_no_fit_while_the_shaker_ramps():
     plant.reset()
     shadow = Shadow(BELIEF, settings=ShadowSettings(frame_rate_hz=FPS, fit_min_s=10.0))
     made = []
-    for k in range(round(45 * FPS) + 1):
+    for k in range(round(35 * FPS) + 1):  # less than a fit window (20 s) after the hold starts
         t = k / FPS
         shadow.drive(90.0, 1.6, steady=t >= 20.0)  # ramping (not HOLDING) until 20 s
         plant.advance_to(t)

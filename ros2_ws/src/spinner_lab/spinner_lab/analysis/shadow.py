@@ -6,7 +6,7 @@ from the frame at ``start_s`` (60 s) and at every later revolution it predicts t
 prediction is judged the way the record is: the record up to the prediction's start followed by the prediction
 is analysed by :func:`.pair.analyze_pair` (same smoothing window), and its mode compared with the observed
 record's mode. The free speeds are fitted from the whole record so far for the authors' data, and for a
-session over the window its run gave its shadow (``shadow.fit_window_s``, default 30 s), as the live shadow did.
+session over the window its run gave its shadow (``shadow.fit_window_s``, default 20 s), as the live shadow did.
 ROS-free.
 
 Records without per-spinner angles (the authors' bistability trials hold phi only): theta_1 is not recorded, so

@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SyncState.msg"
   "msg/ShadowPrediction.msg"
   "msg/ShadowError.msg"
+  "msg/RecorderProgress.msg"
   "srv/SetDrive.srv"
   "srv/ResetSim.srv"
   DEPENDENCIES std_msgs geometry_msgs builtin_interfaces

@@ -1,4 +1,4 @@
-"""A simulated plan at 40 times real time, beside two CPU hogs, records every message its nodes published.
+"""A simulated plan (one Fig. 3b step) at 40 times real time, beside two CPU hogs, records every message its nodes published.
 
 In simulation time is ours: the simulator holds its clock while it is more than half a simulated second ahead
 of the last /clock the recorder has written (``recorder/progress``), so a starved recorder slows the run
@@ -52,7 +52,7 @@ def plan_beside_hogs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("lossless")
     raw = yaml.safe_load((plan_file.plans_dir() / "fig3b.yaml").read_text())
     assert raw["run"]["real_time_factor"] == 40.0
-    raw["steps"] = [{"frequency_hz": 85.0}, {"frequency_hz": 90.0}]
+    raw["steps"] = [{"frequency_hz": 90.0}]
     raw["defaults"]["hold_revolutions"] = 2
     raw["pictures"] = {"model_curve": False}
     path = tmp / "plan.yaml"

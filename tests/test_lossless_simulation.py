@@ -1,4 +1,4 @@
-"""A simulated plan (one Fig. 3b step) at 40 times real time, beside two CPU hogs, records every message its nodes published.
+"""A simulated one-step plan at 40 times real time, beside two CPU hogs, records every message published.
 
 In simulation time is ours: the simulator holds its clock while it is more than half a simulated second ahead
 of the last /clock the recorder has written (``recorder/progress``), so a starved recorder slows the run

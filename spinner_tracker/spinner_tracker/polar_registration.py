@@ -21,7 +21,12 @@ The template is kept eight times oversampled in angle (trigonometric
 interpolation of its samples), so that shifting it by any delta is a linear
 interpolation with negligible error; the first trusted frames are averaged into
 it (de-rotated about their fitted centres, each sample weighted by its fit
-weight), which halves its noise.
+weight), which halves its noise. Once the lamp's direction is known, each
+frame's edges that faced it are left out of that frame's vote, and the edges
+that faced it in every frame so far (at first: the first frame's) are left out
+of the fits: a glint fixed in the lab would otherwise sit in the template and
+drag every later fit, and with it the body's centre (measured on the
+independent renderer's lamp glint: 0.044 -> 0.021 degrees RMS).
 """
 
 from __future__ import annotations
@@ -61,6 +66,9 @@ TEMPLATE_SPREAD_RAD = math.radians(3.0)
 """A frame joins the template only if it is turned at least this far (modulo 120 degrees) from every frame in it:
 a glint or a shadow fixed in the lab then sits on a different part of the body in each frame and is outvoted
 (a spinner at rest, as before the drive has ramped up, would otherwise print its glints into the template)."""
+LIT_GROW = (3, 6)
+"""A template frame's samples facing the lamp are left out this many samples (radius, angle) around the edge
+band too: a glint's light spreads beyond the edge."""
 SYMMETRY_RAD = 2.0 * math.pi / 3.0
 REBUILD_AT = (2, 3, 5)
 """Frames in the template at which it is rebuilt before it is full (building costs a few ms)."""
@@ -117,6 +125,10 @@ class PolarTemplate:
         self._reference_lamp: float | None = None
         self._reference_stale = False
         self.reference_known = False
+        self.lamp_azimuth_rad: float | None = None
+        """The lamp's direction last given to ``update_reference`` (its glints are kept out of the template)."""
+        self.lit: np.ndarray | None = None
+        """(radii, N_PHI) True where the lamp lit the template's sample in every frame of it (left out of fits)."""
         self._mean = self._frames[0].astype(np.float64)
         self._build()
 
@@ -133,15 +145,7 @@ class PolarTemplate:
         self._cos, self._sin = np.cos(phi), np.sin(phi)
         self._inv_r = 1.0 / self.radii_px
         coarse = (np.abs(self.t_r) + np.abs(self.t_psi) / self.radii_px[:, None])[:, ::OVERSAMPLE]
-        band = coarse > BAND_GRADIENT
-        gr, gp = BAND_GROW
-        grown = band.copy()
-        for d in range(1, gr + 1):
-            grown[d:] |= band[:-d]
-            grown[:-d] |= band[d:]
-        wide = grown.copy()
-        for d in range(1, gp + 1):
-            wide |= np.roll(grown, d, axis=1) | np.roll(grown, -d, axis=1)
+        wide = _grow(coarse > BAND_GRADIENT, BAND_GROW)
         self.band = wide
         self._band_rows, self._band_cols = np.nonzero(wide)
 
@@ -189,7 +193,10 @@ class PolarTemplate:
         prior = np.ones_like(observed)
         if avoid_azimuth_rad is not None:
             prior[self._facing(rows, cols, seed_rad, avoid_azimuth_rad)] = 0.0
-            live &= prior > 0
+        if self.lit is not None:  # the template's own samples that no clean frame has seen
+            shift = round(seed_rad * self.n_phi / (2.0 * math.pi))
+            prior[self.lit[rows, (cols - shift) % self.n_phi]] = 0.0
+        live &= prior > 0
         usual = self.noise_sigma
         if usual is None:
             usual = max(1.4826 * float(np.median(np.abs((observed - t)[live]))) if live.any() else 0.0, SIGMA_FLOOR)
@@ -284,16 +291,44 @@ class PolarTemplate:
         full = count >= self._max_frames
         if count not in REBUILD_AT and not full:
             return
-        stack = np.stack(self._frames).astype(np.float64)
-        if count >= 3:  # the mean of the samples near the median (an outvoted glint is left out)
-            near = np.abs(stack - np.median(stack, axis=0)) <= SCREEN_SIGMAS * self.noise_sigma
-            self._mean = (stack * near).sum(axis=0) / np.maximum(near.sum(axis=0), 1)
-            self._reference_stale = True
-        else:
-            self._mean = stack.mean(axis=0)
-        self._build()
+        self._rebuild_from_frames()
         if full:
             self._frames = None
+
+    def _rebuild_from_frames(self) -> None:
+        """The template anew from its frames (see ``accumulate``), each frame's lamp-facing edges left out."""
+        assert self._frames is not None
+        count = len(self._frames)
+        stack = np.stack(self._frames).astype(np.float64)
+        lit = self._lit_in_frames()
+        self.lit = None
+        if lit is not None:  # a sample facing the lamp in a frame is left out of that frame's vote
+            self.lit = np.all(lit, axis=0)
+            stack[lit & ~self.lit[None]] = np.nan
+        if count >= 3:  # the mean of the samples near the median (an outvoted glint is left out)
+            near = np.abs(stack - np.nanmedian(stack, axis=0)) <= SCREEN_SIGMAS * self.noise_sigma
+            self._mean = np.where(near, stack, 0.0).sum(axis=0) / np.maximum(near.sum(axis=0), 1)
+            self._reference_stale = True
+        else:
+            self._mean = np.nanmean(stack, axis=0)
+        self._build()
+
+    def _lit_in_frames(self) -> np.ndarray | None:
+        """(frames, radii, N_PHI) True where a template frame's sample sat on an edge facing the lamp (within
+        ``LAMP_HALF_WIDTH``, grown by ``LIT_GROW``); None while no lamp is known."""
+        lamp = self.lamp_azimuth_rad
+        if lamp is None or self._frames is None:
+            return None
+        t_r, t_psi = self.t_r[:, ::OVERSAMPLE], self.t_psi[:, ::OVERSAMPLE] / self.radii_px[:, None]
+        nx = -(t_r * self._cos_phi - t_psi * self._sin_phi)
+        ny = -(t_r * self._sin_phi + t_psi * self._cos_phi)
+        edge = np.hypot(nx, ny) > BAND_GRADIENT
+        normal = np.arctan2(ny, nx)
+        lit = []
+        for delta in self._frame_deltas:
+            facing = edge & (np.cos(normal + delta - lamp) > math.cos(LAMP_HALF_WIDTH))
+            lit.append(_grow(facing, LIT_GROW))
+        return np.stack(lit)
 
     def update_reference(self, lamp_azimuth_rad: float | None) -> None:
         """Register the first frame against the template (edges facing the lamp left out) when the template
@@ -302,6 +337,10 @@ class PolarTemplate:
         moved = (lamp_azimuth_rad is not None) != (last is not None) or (
             lamp_azimuth_rad is not None and last is not None
             and abs(math.remainder(lamp_azimuth_rad - last, 2 * math.pi)) > math.radians(3))
+        if moved and lamp_azimuth_rad is not None and self._frames is not None:
+            self.lamp_azimuth_rad = lamp_azimuth_rad  # the frames so far voted with the lamp's glints: again
+            self._rebuild_from_frames()
+        self.lamp_azimuth_rad = lamp_azimuth_rad
         if not (self._reference_stale or (moved and self.reference_known)):
             return
         self.reference_rad = self.register(self._first, 0.0, lamp_azimuth_rad).delta_rad
@@ -339,6 +378,18 @@ def _irls(misfit: np.ndarray, jac: np.ndarray, start: np.ndarray, cut: float, pr
             converged = True
             break
     return _Irls(step, weights, residual, normal, converged)
+
+
+def _grow(mask: np.ndarray, by: tuple[int, int]) -> np.ndarray:
+    """A (radius, angle) mask grown by ``by`` samples in radius, then in angle (periodic)."""
+    grown = mask.copy()
+    for d in range(1, by[0] + 1):
+        grown[d:] |= mask[:-d]
+        grown[:-d] |= mask[d:]
+    wide = grown.copy()
+    for d in range(1, by[1] + 1):
+        wide |= np.roll(grown, d, axis=1) | np.roll(grown, -d, axis=1)
+    return wide
 
 
 def _robust_sigma(residual: np.ndarray, keep: np.ndarray) -> float:

@@ -36,6 +36,13 @@ def _fmt(value: Any, digits: int = 4) -> str:
     return escape(str(value))
 
 
+def _deg(value_rad: Any) -> str:
+    """A value in radians shown in degrees to three significant figures ("n/a" if missing)."""
+    if not isinstance(value_rad, int | float) or not math.isfinite(value_rad):
+        return "n/a"
+    return f"{math.degrees(value_rad):.3g}"
+
+
 def _summary_table(summary: dict) -> str:
     cols = [("record", "label"), ("mode", "mode"), ("mean phase (rad)", "mean_phase_rad"),
             ("drift rate (rad/s)", "drift_rate_rad_s"), ("mean speed (rad/s)", "mean_speed_rad_s"),
@@ -62,9 +69,11 @@ def _extras(summary: dict) -> str:
                      f"{'bistable' if b.get('bistable') else 'not bistable'}.</p>")
     t = summary.get("tracking_error")
     if t:
-        parts.append("<p>Tracker vs ground truth: rms " + ", ".join(_fmt(x, 3) for x in t.get("rms_rad", []))
-                     + " rad; max " + ", ".join(_fmt(x, 3) for x in t.get("max_abs_rad", []))
-                     + f" rad; branch slips {escape(str(t.get('branch_slips')))}; "
+        parts.append("<p>Tracker vs ground truth: rms " + ", ".join(_deg(x) for x in t.get("rms_rad", []))
+                     + " deg; max " + ", ".join(_deg(x) for x in t.get("max_abs_rad", []))
+                     + f" deg (each spinner's constant offset removed); phase difference bias "
+                     + f"{_deg(t.get('phase_bias_rad'))} deg, rms {_deg(t.get('phase_rms_rad'))} deg (no offset "
+                     + f"removed); branch slips {escape(str(t.get('branch_slips')))}; "
                      + f"{_fmt(t.get('paired_samples'))} paired samples.</p>")
     warnings = summary.get("warnings") or []
     if warnings:

@@ -98,5 +98,6 @@ def format_result(result: AnalysisResult) -> list[str]:
     if result.tracking is not None:
         t = result.tracking
         lines.append(f"tracker vs truth: rms {t.rms_rad[0]:.3g}, {t.rms_rad[1]:.3g} rad; "
-                     f"max {t.max_abs_rad[0]:.3g}, {t.max_abs_rad[1]:.3g} rad; slips {t.branch_slips}")
+                     f"max {t.max_abs_rad[0]:.3g}, {t.max_abs_rad[1]:.3g} rad; slips {t.branch_slips}; "
+                     f"phase bias {t.phase_bias_rad:+.3g} rad, rms {t.phase_rms_rad:.3g} rad")
     return lines

@@ -173,6 +173,9 @@ class TrackingError:
     modulo the 2 pi/3 symmetry) is removed; ``error_rad`` (K, 2) is then wrapped into
     [-pi/3, pi/3); ``branch_slips`` counts samples whose unwrapped error is a whole
     symmetry period (2 pi/3) or more away, i.e. lost or gained thirds of a turn.
+    ``phase_bias_rad`` and ``phase_rms_rad`` are those of phi = theta_2 - theta_1 with no
+    offset removed: the tracked minus the true phase difference, its (circular, modulo
+    2 pi/3) mean, signed, and the RMS of its error.
     """
 
     t_s: np.ndarray
@@ -181,6 +184,8 @@ class TrackingError:
     rms_rad: tuple[float, float]
     max_abs_rad: tuple[float, float]
     branch_slips: tuple[int, int]
+    phase_bias_rad: float
+    phase_rms_rad: float
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -189,6 +194,8 @@ class TrackingError:
             "rms_rad": [float(x) for x in self.rms_rad],
             "max_abs_rad": [float(x) for x in self.max_abs_rad],
             "branch_slips": [int(x) for x in self.branch_slips],
+            "phase_bias_rad": float(self.phase_bias_rad),
+            "phase_rms_rad": float(self.phase_rms_rad),
         }
 
 
@@ -198,10 +205,13 @@ def tracking_error(t_s: np.ndarray, theta_rad: np.ndarray, truth_rad: np.ndarray
     if d.ndim != 2 or d.shape[0] == 0:
         raise ValueError(f"tracking_error: need (K, 2) angle arrays with K > 0, got {d.shape}")
     p = SYMMETRY_PERIOD_RAD
-    offset = np.angle(np.mean(np.exp(1j * d * (2.0 * math.pi / p)), axis=0)) * (p / (2.0 * math.pi))
+    offset = _circular_mean(d, p)
     centred = d - offset
     k = np.round(centred / p)
     err = centred - k * p
+    dphi = d[:, 1] - d[:, 0]
+    phase_bias = float(_circular_mean(dphi, p))
+    phase_err = phase_bias + np.remainder(dphi - phase_bias + 0.5 * p, p) - 0.5 * p
     return TrackingError(
         t_s=np.asarray(t_s, dtype=float),
         error_rad=err,
@@ -209,7 +219,14 @@ def tracking_error(t_s: np.ndarray, theta_rad: np.ndarray, truth_rad: np.ndarray
         rms_rad=tuple(float(x) for x in np.sqrt(np.mean(err**2, axis=0))),
         max_abs_rad=tuple(float(x) for x in np.max(np.abs(err), axis=0)),
         branch_slips=tuple(int(x) for x in np.sum(k != np.median(k, axis=0), axis=0)),
+        phase_bias_rad=phase_bias,
+        phase_rms_rad=float(np.sqrt(np.mean(phase_err**2))),
     )
+
+
+def _circular_mean(x: np.ndarray, period: float) -> np.ndarray:
+    """Mean of angles ``x`` (along axis 0) known modulo ``period``, in [-period/2, period/2]."""
+    return np.angle(np.mean(np.exp(1j * x * (2.0 * math.pi / period)), axis=0)) * (period / (2.0 * math.pi))
 
 
 @dataclass(frozen=True)

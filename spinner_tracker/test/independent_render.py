@@ -12,9 +12,9 @@ else is this module's own model:
   (``dome``: darker towards its tips);
 - noise: shot noise (variance ``shot_dn_per_dn`` per DN of signal) plus read noise ``noise_dn``,
   a per-row offset (``row_noise_dn``), rounding and clipping to 8 bits;
-- waves: circular rings about each spinner's centre (wavelength ``wave_length_mm``), ``wave_dn`` high
-  out to 0.55 of the body's radius (between its arms) and decaying outwards over ``wave_decay_mm``, their phase drifting by a random step every
-  frame; the rings of both spinners add up, and they lie on the bath right up to the body's edge;
+- waves: circular rings about each spinner's centre (wavelength ``wave_length_mm``), ``wave_dn`` high out
+  to 0.55 of the body's radius (between its arms), decaying outwards over ``wave_decay_mm``, their phase
+  random in every frame; the rings of both spinners add up, on the bath right up to the body's edge;
 - body-fixed specular spots: ``body_spots`` Gaussian spots per spinner just inside the rim, at fixed
   body-frame points (they turn with the body, breaking its three-fold symmetry);
 - a lamp glint fixed in the lab: a bright band along the part of each body's rim whose outward normal
@@ -28,8 +28,10 @@ coordinates, as the tracker's calibration assumes. A body's angle theta is count
 above (and on screen: no mirror). Truth is exact: theta(t) = theta0 + omega t at t = frame / fps.
 
 Held-out cases. The cases below were fixed before any tuning of the tracker against this renderer. The
-tuning (issue 22) looked only at ``TUNING_CASES``; ``HELD_OUT_CASES`` were not rendered or looked at while
-the tracker was changed, and the tests (``test_independent_render.py``) assert the bounds on them.
+tuning (issue 22) tracked only ``TUNING_CASES`` (and variants of them with one effect at a time);
+``HELD_OUT_CASES`` were never tracked while the tracker was changed (three frames of the first were
+rendered once, to time the renderer, and not looked at). The tests (``test_independent_render.py``)
+assert the bounds on them.
 """
 
 from __future__ import annotations

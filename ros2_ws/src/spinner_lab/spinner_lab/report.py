@@ -71,7 +71,7 @@ def _extras(summary: dict) -> str:
     if t:
         parts.append("<p>Tracker vs ground truth: rms " + ", ".join(_deg(x) for x in t.get("rms_rad", []))
                      + " deg; max " + ", ".join(_deg(x) for x in t.get("max_abs_rad", []))
-                     + f" deg (each spinner's constant offset removed); phase difference bias "
+                     + " deg (each spinner's constant offset removed); phase difference bias "
                      + f"{_deg(t.get('phase_bias_rad'))} deg, rms {_deg(t.get('phase_rms_rad'))} deg (no offset "
                      + f"removed); branch slips {escape(str(t.get('branch_slips')))}; "
                      + f"{_fmt(t.get('paired_samples'))} paired samples.</p>")

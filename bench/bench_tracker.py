@@ -1,7 +1,7 @@
 """Benchmark of spinner_tracker: accuracy, unwrapping, identity and speed.
 
 Run: ``.venv/bin/python bench/bench_tracker.py [--quick] [--part accuracy|realism|unwrap|speed]``
-(single core; about four minutes on an idle machine).
+(single core; about six minutes on an idle machine).
 
 Frames come from spinner_sim's renderer (real CAD outlines), never from the
 tracker's own model. The baseline, measured in the same run, is the paper's
@@ -22,8 +22,20 @@ without seeding (identity start), angles unwrapped with np.unwrap(3 theta) / 3.
 3. Unwrapping: one hour at 3 fps, 3 % dropped frames, an 8 s gap every 5 min,
    speeds that drift, stop and reverse; angle stream only (target: 0 slips).
 4. Speed on one core: frames/s for 1280 x 1024 with 2, 8 and 32 spinners
-   (target >= 150 frames/s with 2), from the thread's CPU time (so that other
-   processes on a shared machine do not count), and the wall-clock p95 latency.
+   (target >= 300 frames/s with 2: ten times the fastest camera), from the thread's
+   CPU time (so that other processes on a shared machine do not count), and the
+   wall-clock p95 latency; the load average is printed beside it.
+5. The second family: frames of spinner_tracker/test/independent_render.py (its own
+   rasterisation, blur, noise, lighting, rings, spots, lamp glint, shake, flicker),
+   its tuning cases and the cases held out of the tuning, with the default method
+   and with "ecc" on the same frames (targets: clean RMS <= 0.02 deg; otherwise RMS
+   <= 0.03 deg and max <= 0.1 deg; at most 2 % of frames not OK, none in the first
+   ten). Besides RMS and max over the frames reported OK (each spinner's constant
+   offset removed), the phase difference's bias (no offset removed: the tracker
+   starts from the true angles). In parts 1 and 5 each RMS is also printed as a ratio
+   to the Cramer-Rao bound of one frame's angle (its noise, contrast, blur and
+   outline; the centre estimated too; the worse spinner's), the least standard
+   deviation any method can reach on one frame.
 """
 
 from __future__ import annotations
@@ -40,7 +52,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "spinner_sim"), str(ROOT / "spinner_tracker")]
+sys.path[:0] = [str(ROOT / "spinner_sim"), str(ROOT / "spinner_tracker"), str(ROOT / "spinner_tracker" / "test")]
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
@@ -54,6 +66,14 @@ from spinner_tracker.config import TrackerConfig  # noqa: E402
 from spinner_tracker.speed import SpeedEstimator  # noqa: E402
 from spinner_tracker.tracker import Tracker  # noqa: E402
 from spinner_tracker.unwrap import AngleFollower, BranchUnwrapper  # noqa: E402
+from independent_render import (  # noqa: E402  (the tests' second renderer)
+    HELD_OUT_CASES,
+    TUNING_CASES,
+    Body,
+    Case,
+    IndependentRenderer,
+    track_case,
+)
 
 cv2.setNumThreads(1)
 
@@ -136,13 +156,15 @@ def accuracy(label: str, px_per_mm: float, style: SceneStyle, frames: int, rms_t
     raw = np.array([baseline.angles(img) for img in images])
     unwrapped = np.unwrap(3 * np.nan_to_num(raw), axis=0) / 3
     results["baseline"] = np.degrees(unwrapped - truth)
-    print(f"  {label}:")
+    bound = max(sim_bound_deg(px_per_mm, style, k) for k in range(len(CENTRES_MM)))
+    print(f"  {label}:   Cramer-Rao bound of one frame {bound:.4f} deg")
     ok = True
     for name, err in results.items():
         rms = float(np.sqrt(np.mean(err**2)))
         worst = float(np.max(np.abs(err)))
         failed = int(np.sum(np.abs(err) > 1.0))
-        line = f"    {name:9s} RMS {rms:9.4f} deg  max {worst:9.4f} deg  frames off by > 1 deg: {failed}"
+        line = (f"    {name:9s} RMS {rms:9.4f} deg ({rms / bound:6.2f} x bound)  max {worst:9.4f} deg  "
+                f"frames off by > 1 deg: {failed}")
         if name == "profile":
             passed = rms <= rms_target and (max_target is None or worst <= max_target)
             ok &= passed
@@ -150,6 +172,18 @@ def accuracy(label: str, px_per_mm: float, style: SceneStyle, frames: int, rms_t
             line += "  PASS" if passed else "  FAIL"
         print(line)
     return ok, swaps
+
+
+def sim_bound_deg(px_per_mm: float, style: SceneStyle, body: int) -> float:
+    """The Cramer-Rao bound (deg) of body ``body``'s angle in one frame at t = 0 with spinner_sim's scene
+    ``style``: its Gaussian noise, contrast, blur, lighting gradient and the bodies' outlines and poses
+    (the bound's noiseless frames from the independent renderer, which models exactly these)."""
+    bodies = tuple(Body(d, c, centre, th0, w) for (d, c), centre, th0, w
+                   in zip(DESIGNS, CENTRES_MM, THETA0_RAD, OMEGA_RAD_S, strict=True))
+    case = Case("spinner_sim style", px_per_mm=px_per_mm, bodies=bodies, background_dn=style.background_dn,
+                body_dn=style.spinner_dn, dome=0.0, blur_px=style.blur_px, noise_dn=max(style.noise_dn, 1e-3),
+                shot_dn_per_dn=0.0, row_noise_dn=0.0, gradient=style.illumination_gradient, vignette=0.0)
+    return math.degrees(IndependentRenderer(case).angle_bound_rad(body))
 
 
 def _lab_effect(name: str) -> CameraRealism:
@@ -315,17 +349,47 @@ def speed(counts: tuple[int, ...], frames: int) -> bool:
                 f"id swaps {swaps}, not OK {untrusted}")
         ok &= swaps == 0
         if n == 2:
-            passed = fps >= 150.0
+            passed = fps >= 300.0
             ok &= passed
-            line += f"   target >= 150 frames/s  {'PASS' if passed else 'FAIL'}"
+            line += f"   target >= 300 frames/s  {'PASS' if passed else 'FAIL'}"
         print(line)
+    return ok
+
+
+def independent(frames: int) -> bool:
+    """Part 5: the independent renderer's cases, the default method beside "ecc" on the same frames."""
+    ok = True
+    for group, cases in (("tuning cases", TUNING_CASES), ("held out of the tuning", HELD_OUT_CASES)):
+        print(f"  {group}:")
+        for name, case in cases.items():
+            renderer = IndependentRenderer(case)
+            bound = math.degrees(max(renderer.angle_bound_rad(k) for k in range(len(case.bodies))))
+            clean = case.wave_dn == 0 and case.lamp_dn == 0 and case.body_spots == 0 and case.shake_px == 0 \
+                and case.flicker == 0
+            rms_target, max_target = (0.02, math.inf) if clean else (0.03, 0.1)
+            print(f"    {name} ({case.width_px} x {case.height_px}, {case.px_per_mm:g} px/mm, {frames} frames; "
+                  f"Cramer-Rao bound of one frame {bound:.4f} deg)")
+            for method in ("profile", "ecc"):
+                r = track_case(case, frames, method=method)
+                rms, worst = r.rms_max_deg()
+                early = sum(not all(row) for row in r.ok[:10])
+                bias = float(np.mean(r.phase_error_deg[r.ok.all(axis=1)])) if r.ok.all(axis=1).any() else math.nan
+                line = (f"      {method:8s} RMS {rms:7.4f} deg ({rms / bound:5.2f} x bound)  max {worst:7.4f} deg  "
+                        f"not OK {100 * r.not_ok_share:4.1f} % (first ten frames: {early})  phase bias {bias:+.4f} deg")
+                if method == "profile":
+                    passed = rms <= rms_target and worst <= max_target and r.not_ok_share <= 0.02 and early == 0
+                    ok &= passed
+                    line += (f"   target RMS <= {rms_target}" + ("" if clean else f", max <= {max_target}")
+                             + f", <= 2 % not OK, none early  {'PASS' if passed else 'FAIL'}")
+                print(line)
     return ok
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer frames (a smoke run, not the figures)")
-    parser.add_argument("--part", choices=("all", "accuracy", "realism", "unwrap", "speed"), default="all",
+    parser.add_argument("--part", choices=("all", "accuracy", "realism", "unwrap", "speed", "independent"),
+                        default="all",
                         help="run one part only (default: all)")
     args = parser.parse_args()
     n = 30 if args.quick else 150
@@ -353,8 +417,12 @@ def main() -> int:
         print("3. unwrapping:")
         results.append(unwrap_hour())
     if args.part in ("all", "speed"):
-        print("4. speed, 1280 x 1024 frames, one core:")
+        load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+        print(f"4. speed, 1280 x 1024 frames, one core (load average {load}; {os.cpu_count()} cores):")
         results.append(speed((2, 8, 32), 8 if args.quick else 20))
+    if args.part in ("all", "independent"):
+        print("5. the independent renderer (spinner_tracker/test/independent_render.py):")
+        results.append(independent(30 if args.quick else 90))
     print(f"summary: {sum(results)}/{len(results)} targets met")
     return 0 if all(results) else 1
 

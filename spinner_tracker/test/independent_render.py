@@ -162,12 +162,27 @@ class IndependentRenderer:
     def render(self, frame: int) -> tuple[np.ndarray, np.ndarray, list[tuple[float, float]]]:
         case = self.case
         rng = np.random.default_rng([case.seed, frame])
-        s = case.px_per_mm
         shift = tuple(rng.normal(0.0, case.shake_px, 2)) if case.shake_px > 0 else (0.0, 0.0)
         gain = 1.0 + case.flicker * float(rng.standard_normal()) if case.flicker > 0 else 1.0
         thetas = case.theta_rad(frame)
         centres = [self.lab_to_px(b.centre_mm, shift) for b in case.bodies]
         wave_phase = rng.uniform(0.0, 2.0 * math.pi, len(case.bodies))
+        signal = self.signal(thetas, centres, wave_phase, gain)
+        noisy = signal + np.sqrt(self.variance(signal)) * rng.standard_normal(signal.shape, dtype=np.float32)
+        if case.row_noise_dn > 0:
+            noisy += rng.normal(0.0, case.row_noise_dn, (case.height_px, 1)).astype(np.float32)
+        image = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+        return image, thetas, centres
+
+    def variance(self, signal: np.ndarray) -> np.ndarray:
+        """The sensor noise's variance per pixel (DN^2) for a noiseless ``signal``; the row offsets left out."""
+        return self.case.noise_dn**2 + self.case.shot_dn_per_dn * np.maximum(signal, 0.0)
+
+    def signal(self, thetas: np.ndarray, centres: list[tuple[float, float]], wave_phase: np.ndarray,
+               gain: float = 1.0) -> np.ndarray:
+        """The noiseless frame (float32 DN) with the bodies at ``thetas`` (rad) and ``centres`` (px)."""
+        case = self.case
+        s = case.px_per_mm
         signal = np.full((case.height_px, case.width_px), case.background_dn, dtype=np.float32)
         sigma = math.sqrt(case.blur_px**2 + 1.0 / 12.0)
         lamp_u = math.cos(case.lamp_azimuth_rad)
@@ -214,12 +229,25 @@ class IndependentRenderer:
             if case.wave_dn > 0:
                 self._add_waves(signal, (u0, u1, v0, v1), near, cover, centres, wave_phase)
         signal *= self.illumination * np.float32(gain)
-        var = case.noise_dn**2 + case.shot_dn_per_dn * np.maximum(signal, 0.0)
-        noisy = signal + np.sqrt(var) * rng.standard_normal(signal.shape, dtype=np.float32)
-        if case.row_noise_dn > 0:
-            noisy += rng.normal(0.0, case.row_noise_dn, (case.height_px, 1)).astype(np.float32)
-        image = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
-        return image, thetas, centres
+        return signal
+
+    def angle_bound_rad(self, body: int, frame: int = 0) -> float:
+        """The Cramer-Rao bound (standard deviation, rad) of body ``body``'s angle in one frame of this case
+        without its disturbances (waves, spots, glints, shake, flicker): the frame's noise, contrast, blur,
+        illumination and outline; the centre estimated jointly (see :func:`rotation_bound_rad`)."""
+        thetas = self.case.theta_rad(frame)
+        centres = [self.lab_to_px(b.centre_mm) for b in self.case.bodies]
+        clean = replace(self.case, wave_dn=0.0, body_spots=0, lamp_dn=0.0)
+        quiet = IndependentRenderer(clean) if clean != self.case else self
+
+        def frame_at(d_theta: float, du: float, dv: float) -> np.ndarray:
+            t = thetas.copy()
+            t[body] += d_theta
+            c = list(centres)
+            c[body] = (c[body][0] + du, c[body][1] + dv)
+            return quiet.signal(t, c, np.zeros(len(c)))
+
+        return rotation_bound_rad(frame_at, quiet.variance(frame_at(0.0, 0.0, 0.0)))
 
     def _wave_reach_px(self, k: int) -> float:
         """Distance from spinner ``k``'s centre beyond which its rings are tapered to nothing (px)."""
@@ -244,6 +272,23 @@ class IndependentRenderer:
         bath[near] = 1.0 - cover
         patch = signal[v0:v1, u0:u1]
         patch += rings * bath
+
+
+def rotation_bound_rad(frame_at, variance: np.ndarray, step_rad: float = 1e-3, step_px: float = 0.05) -> float:
+    """Cramer-Rao bound (rad, standard deviation) of a body's angle from one frame with independent Gaussian
+    pixel noise of ``variance`` (DN^2 per pixel), its centre (u, v) unknown too: sqrt of the angle's entry of the
+    inverse Fisher matrix, F_ij = sum (dI/dp_i)(dI/dp_j) / variance. ``frame_at(d_theta, du, dv)``: the noiseless
+    frame with the body turned by d_theta (rad) and moved by (du, dv) px; derivatives by central differences.
+    The background, contrast and the other bodies are taken as known (a bound no method can beat)."""
+    derivs = []
+    for k, h in enumerate((step_rad, step_px, step_px)):
+        plus = [0.0, 0.0, 0.0]
+        minus = [0.0, 0.0, 0.0]
+        plus[k], minus[k] = h, -h
+        derivs.append(((frame_at(*plus).astype(np.float64) - frame_at(*minus)) / (2.0 * h)).ravel())
+    weight = 1.0 / np.asarray(variance, dtype=np.float64).ravel()
+    fisher = np.array([[float(np.sum(a * b * weight)) for b in derivs] for a in derivs])
+    return math.sqrt(float(np.linalg.inv(fisher)[0, 0]))
 
 
 def with_changes(case: Case, name: str, **changes) -> Case:

@@ -56,6 +56,14 @@ sys.path[:0] = [str(ROOT / "spinner_sim"), str(ROOT / "spinner_tracker"), str(RO
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+from independent_render import (  # noqa: E402  (the tests' second renderer)
+    HELD_OUT_CASES,
+    TUNING_CASES,
+    Body,
+    Case,
+    IndependentRenderer,
+    track_case,
+)
 from spinner_sim.hard_frames import CAMERA, SCENES, HardScene, render_scene  # noqa: E402
 from spinner_sim.hard_frames import CENTRES_MM as RUN_CENTRES_MM  # noqa: E402
 from spinner_sim.realism import PRESETS, CameraRealism  # noqa: E402
@@ -66,14 +74,6 @@ from spinner_tracker.config import TrackerConfig  # noqa: E402
 from spinner_tracker.speed import SpeedEstimator  # noqa: E402
 from spinner_tracker.tracker import Tracker  # noqa: E402
 from spinner_tracker.unwrap import AngleFollower, BranchUnwrapper  # noqa: E402
-from independent_render import (  # noqa: E402  (the tests' second renderer)
-    HELD_OUT_CASES,
-    TUNING_CASES,
-    Body,
-    Case,
-    IndependentRenderer,
-    track_case,
-)
 
 cv2.setNumThreads(1)
 

@@ -40,7 +40,7 @@ def _deg(value_rad: Any) -> str:
     """A value in radians shown in degrees to three significant figures ("n/a" if missing)."""
     if not isinstance(value_rad, int | float) or not math.isfinite(value_rad):
         return "n/a"
-    return f"{math.degrees(value_rad):.3g}"
+    return f"{math.degrees(value_rad):#.3g}"
 
 
 def _summary_table(summary: dict) -> str:

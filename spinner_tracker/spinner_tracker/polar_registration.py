@@ -26,7 +26,7 @@ frame's edges that faced it are left out of that frame's vote, and the edges
 that faced it in every frame so far (at first: the first frame's) are left out
 of the fits: a glint fixed in the lab would otherwise sit in the template and
 drag every later fit, and with it the body's centre (measured on the
-independent renderer's lamp glint: 0.044 -> 0.021 degrees RMS).
+independent renderer's 60 DN lamp glint, 36 frames: 0.044 -> 0.021 degree RMS).
 """
 
 from __future__ import annotations

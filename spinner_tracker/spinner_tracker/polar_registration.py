@@ -126,7 +126,7 @@ class PolarTemplate:
         self._reference_stale = False
         self.reference_known = False
         self.lamp_azimuth_rad: float | None = None
-        """The lamp's direction last given to ``update_reference`` (its glints are kept out of the template)."""
+        """The lamp's direction the template was last built with (its glints are kept out of the template)."""
         self.lit: np.ndarray | None = None
         """(radii, N_PHI) True where the lamp lit the template's sample in every frame of it (left out of fits)."""
         self._mean = self._frames[0].astype(np.float64)
@@ -332,15 +332,12 @@ class PolarTemplate:
 
     def update_reference(self, lamp_azimuth_rad: float | None) -> None:
         """Register the first frame against the template (edges facing the lamp left out) when the template
-        has changed (from 3 frames on) or the lamp's direction has (by more than 3 degrees)."""
-        last = self._reference_lamp
-        moved = (lamp_azimuth_rad is not None) != (last is not None) or (
-            lamp_azimuth_rad is not None and last is not None
-            and abs(math.remainder(lamp_azimuth_rad - last, 2 * math.pi)) > math.radians(3))
-        if moved and lamp_azimuth_rad is not None and self._frames is not None:
+        has changed (from 3 frames on) or the lamp's direction has (by more than 3 degrees); while the template
+        takes frames, rebuild it when the lamp's direction changes so (its frames' lamp-facing edges left out)."""
+        moved = _turned(lamp_azimuth_rad, self._reference_lamp)
+        if self._frames is not None and _turned(lamp_azimuth_rad, self.lamp_azimuth_rad):
             self.lamp_azimuth_rad = lamp_azimuth_rad  # the frames so far voted with the lamp's glints: again
             self._rebuild_from_frames()
-        self.lamp_azimuth_rad = lamp_azimuth_rad
         if not (self._reference_stale or (moved and self.reference_known)):
             return
         self.reference_rad = self.register(self._first, 0.0, lamp_azimuth_rad).delta_rad
@@ -378,6 +375,13 @@ def _irls(misfit: np.ndarray, jac: np.ndarray, start: np.ndarray, cut: float, pr
             converged = True
             break
     return _Irls(step, weights, residual, normal, converged)
+
+
+def _turned(azimuth_rad: float | None, last_rad: float | None) -> bool:
+    """Whether a lamp direction differs from the last one used: known now and not then, or turned by > 3 deg."""
+    if azimuth_rad is None or last_rad is None:
+        return (azimuth_rad is None) != (last_rad is None)
+    return abs(math.remainder(azimuth_rad - last_rad, 2 * math.pi)) > math.radians(3)
 
 
 def _grow(mask: np.ndarray, by: tuple[int, int]) -> np.ndarray:

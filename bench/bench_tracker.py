@@ -1,7 +1,7 @@
 """Benchmark of spinner_tracker: accuracy, unwrapping, identity and speed.
 
 Run: ``.venv/bin/python bench/bench_tracker.py [--quick] [--part accuracy|realism|unwrap|speed]``
-(single core; about six minutes on an idle machine).
+(single core; 5.5 minutes of CPU time measured, 19 minutes of wall time at load 9 on 2 cores).
 
 Frames come from spinner_sim's renderer (real CAD outlines), never from the
 tracker's own model. The baseline, measured in the same run, is the paper's

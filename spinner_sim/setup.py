@@ -30,6 +30,7 @@ setup(
             "sweep = spinner_sim.cli:SweepVerb",
             "torque-map = spinner_sim.cli:TorqueMapVerb",
             "wavefield = spinner_sim.cli:WavefieldVerb",
+            "phase-model = spinner_sim.phase_model_cli:PhaseModelVerb",
         ],
     },
 )

@@ -250,6 +250,9 @@ class SweepVerb(Verb):
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         _add_config_options(parser)
         parser.add_argument("--kind", choices=("mean-phase", "locking-band"), required=True)
+        parser.add_argument("--method", choices=("full", "phase-model"), default="full",
+                            help="full: integrate the model for every point; phase-model: the states of the "
+                                 "averaged phase equation (spinner-lab phase-model), same columns")
         parser.add_argument("--d-over-lambda-min", type=float, default=5.0)
         parser.add_argument("--d-over-lambda-max", type=float, default=10.0)
         parser.add_argument("--n-d", type=int, default=40, help="number of d/lambda values")
@@ -293,7 +296,9 @@ class SweepVerb(Verb):
             "map_rel_tol": args.map_rel_tol,
         }
         try:
-            if args.kind == "mean-phase":
+            if args.method == "phase-model":
+                rows = _phase_model_rows(args, base, dl, drives)
+            elif args.kind == "mean-phase":
                 rows = A.mean_phase_sweep(base, dl, args.n_initial, args.revolutions or 6.0,
                                           workers=args.workers, scheduler_address=args.scheduler, **drives)
             else:
@@ -309,6 +314,18 @@ class SweepVerb(Verb):
             A.plot_locking_band(rows, args.plot, base)
         print(f"wrote {args.out}: {len(rows)} simulations")
         return 0
+
+
+def _phase_model_rows(args: argparse.Namespace, base: P.SimParams, dl: np.ndarray, drives: dict) -> list:
+    """The sweep's rows from the phase model (:mod:`.phase_model`; no integration, so no workers)."""
+    from . import phase_model
+
+    if drives.pop("method_torques") != "map":
+        raise CliError("--method phase-model averages the torque map: --method-torques direct does not apply")
+    if args.kind == "mean-phase":
+        return phase_model.mean_phase_atlas(base, dl, np.linspace(0.0, math.pi / 3.0, args.n_initial), **drives)
+    dw = np.linspace(args.delta_omega_min, args.delta_omega_max, args.n_delta_omega)
+    return phase_model.locking_band_atlas(base, dl, dw, **drives)
 
 
 class TorqueMapVerb(Verb):

@@ -59,7 +59,7 @@ ROOT_GRID = 720
 _ROOT_POINTS = PERIOD_RAD * (np.arange(ROOT_GRID) + 0.5) / ROOT_GRID
 BISECTIONS = 24
 """Halvings of a grid step (P / ROOT_GRID) before the closing Newton step (3e-10 rad, then ~1e-16 rad)."""
-DEFAULT_ORDER = 1
+DEFAULT_ORDER = 2
 """Order of the averaging used by default (1: the torques' means; 2: with the oscillation correction)."""
 DRIFT_GRID = 4096
 """Samples per period of the periodic trapezoid rule for the drift period."""

@@ -49,3 +49,11 @@ uint8 mode
 string mode_name
 # Stamp of the first frame of the current mode (the mode has held since then).
 builtin_interfaces/Time mode_since
+
+# The three-fold Kuramoto order parameter R = |mean_j exp(3 i theta_j)| over every spinner id seen
+# so far (spinner_lab.analysis.network): at the last frame that held all of them usable (NaN before),
+# its mean over all such frames (summary.yaml's `order_parameter` at the end), and how many
+# spinners it spans.
+float64 order_parameter
+float64 order_parameter_mean
+uint32 order_parameter_spinners

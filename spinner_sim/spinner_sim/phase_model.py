@@ -5,8 +5,8 @@ Derivation (from the model's own equations, :mod:`.dynamics`). For spinner n,
     theta_n'' = (Omega_n - theta_n') / tau_nu + tau_n(theta_a, theta_b) / I.
 
 The speeds relax on tau_nu (0.53 s), the torques change on a third of a revolution
-(2 pi / (3 Omega) = 11 s at 0.19 rad/s): theta_n' is theta_n' = Omega_n + (tau_nu / I) tau_n
-passed through a first-order low-pass of time constant tau_nu, and a low-pass keeps the mean.
+(2 pi / (3 Omega) = 11 s at 0.19 rad/s): theta_n' is Omega_n + (tau_nu / I) tau_n passed
+through a first-order low-pass of time constant tau_nu, and a low-pass keeps the mean.
 Write theta_a = psi, theta_b = psi + phi. When the coupling is weak (|tau| tau_nu / I << Omega),
 psi turns at nearly the common speed while phi barely moves over one period of psi, and
 averaging over psi (first-order averaging) leaves
@@ -24,16 +24,30 @@ term (m, n) carries exp(3 i (m + n) psi), so only n = -m survives the mean:
 a trigonometric polynomial of period 2 pi/3, exact for the map (no quadrature). H scales
 with gamma^2 like the torques.
 
+Second order (``order=2``, the default). Within a revolution the torques oscillate about
+their means, so each angle oscillates about its mean path: the harmonic exp(3 i j psi) of
+tau_n (frequency nu = 3 j Omega, Omega = Omega_a) moves theta_n by
+delta_n = eps tau_n,j / ((1 + i nu tau_nu) i nu), eps = tau_nu / I (the speed's first-order
+low-pass, then the integral). Expanding the torque about the mean path to first order in
+delta and averaging again adds
+
+    S_n^(2)(phi) = eps < d tau_n/d theta_a delta_a + d tau_n/d theta_b delta_b >_psi,
+
+the products of the harmonics -j of the torque's gradient and +j of the excursions, also
+straight from the map's coefficients. It is of order (eps max|tau| / Omega) against S^(1)
+and scales with gamma^4. The slow drift of the mean phi within a revolution and Omega_b's
+difference from Omega_a in the oscillation frequencies are left out (higher order in eps and
+in Delta Omega / Omega).
+
 From H: the phase-locked states at Delta Omega are the zeros of Delta Omega + H (stable where
 H' < 0); the locking band is [-max H, -min H]; outside it phi drifts, and its mean rate is
 P / integral_0^P dphi / (Delta Omega + H(phi)), P = 2 pi / 3. For identical bodies H is odd
 (the exchange symmetry of :func:`.pair_map._fourier`), so phi = 0 and pi/3 are always states.
 
-Where the averaging fails (docs/phase-model.md): at strong coupling (small d/lambda, large
-gamma) max|H| is no longer small against Omega, psi turns unevenly and phi oscillates within a
-revolution about its mean (the in-phase wobble); first-order averaging keeps neither, and it
-cannot stop the rotation (amplitude death is a strong-coupling effect: S vanishes for
-identical bodies).
+Where the averaging fails (docs/phase-model.md, with the measured agreement): at strong
+coupling (small d/lambda, large gamma) eps max|tau| is no longer small against Omega; the
+series in it converges slowly, and no order of it stops the rotation (amplitude death, which
+the full model shows there, is outside the phase model: it reports ``amplitude_death`` False).
 """
 
 from __future__ import annotations
@@ -57,11 +71,12 @@ from .params import DEFAULT_MAP_REL_TOL, Drive, SimParams
 ROOT_GRID = 720
 """Samples per period searched for sign changes of Delta Omega + H (even: 0 and pi/3 fall between samples)."""
 _ROOT_POINTS = PERIOD_RAD * (np.arange(ROOT_GRID) + 0.5) / ROOT_GRID
-BISECTIONS = 24
-"""Halvings of a grid step (P / ROOT_GRID) before the closing Newton step (3e-10 rad, then ~1e-16 rad)."""
+BISECTIONS = 12
+"""Halvings of a grid step (P / ROOT_GRID) before the closing Newton steps (7e-7 rad, then ~1e-13, rounding)."""
+NEWTON_STEPS = 2
 DEFAULT_ORDER = 2
 """Order of the averaging used by default (1: the torques' means; 2: with the oscillation correction)."""
-DRIFT_GRID = 4096
+DRIFT_GRID = 1024
 """Samples per period of the periodic trapezoid rule for the drift period."""
 
 
@@ -94,14 +109,14 @@ class LockedState:
 
 
 def _trig(cos: np.ndarray, sin: np.ndarray, phi_rad: np.ndarray | float, derivative: bool = False) -> np.ndarray:
-    """sum_m cos[..., m] cos(3 m phi) + sin[..., m] sin(3 m phi) (or its phi-derivative); phi axis last."""
+    """sum_m cos[..., m] cos(3 m phi) + sin[..., m] sin(3 m phi) (or its phi-derivative); phi axes last."""
     phi = np.asarray(phi_rad, dtype=float)
-    m = 3.0 * np.arange(cos.shape[-1])
-    x = np.multiply.outer(phi, m)  # (..phi, L)
-    c, s = np.cos(x), np.sin(x)
+    powers = np.cumprod(np.broadcast_to(np.exp(3j * phi)[..., None], (*phi.shape, cos.shape[-1])), axis=-1)
+    powers = np.concatenate([np.ones((*phi.shape, 1)), powers[..., :-1]], axis=-1)  # exp(3 i m phi), m = 0..L-1
+    coef = cos - 1j * sin  # Re(coef z^m) = cos cos(3 m phi) + sin sin(3 m phi)
     if derivative:
-        c, s = -s * m, c * m
-    return np.moveaxis(np.tensordot(c, cos, axes=(-1, -1)) + np.tensordot(s, sin, axes=(-1, -1)), -1, 0)
+        coef = coef * (3j * np.arange(cos.shape[-1]))
+    return np.moveaxis(np.tensordot(powers, coef, axes=(-1, -1)).real, -1, 0)
 
 
 def _full_series(pair_map: PairMap) -> np.ndarray:
@@ -175,11 +190,13 @@ class PhaseModel:
             raise ValueError(f"order must be 1 or 2, got {order!r}")
         if order == 2 and free_speed_rad_s == 0.0:
             raise ValueError("the second-order phase model needs a rotating pair (free speed != 0)")
-        size = 8 * pair_map.harmonics + 2
+        degree = order * pair_map.harmonics  # the second-order terms are products of two degree-K series
+        size = 4 * degree + 2
         phi = PERIOD_RAD * np.arange(size) / size
         first, second = _speed_shifts(pair_map, tau_nu_s / inertia_g_mm2, free_speed_rad_s if order == 2 else 0.0,
                                       tau_nu_s, phi)
-        return cls(*_coefficients(first), *_coefficients(second), float(free_speed_rad_s), order)
+        (c1, s1), (c2, s2) = (tuple(c[..., : degree + 1] for c in _coefficients(v)) for v in (first, second))
+        return cls(c1, s1, c2, s2, float(free_speed_rad_s), order)
 
     def scaled(self, factor: float) -> PhaseModel:
         """The phase model with every torque times ``factor`` (e.g. (gamma / gamma_0)^2)."""
@@ -217,7 +234,7 @@ class PhaseModel:
     def _bisect(self, lo: np.ndarray, hi: np.ndarray, delta_omega: np.ndarray) -> np.ndarray:
         """Zeros of Delta Omega + H bracketed by [lo, hi] (elementwise, any order of signs), to rounding.
 
-        BISECTIONS halvings, then one Newton step kept inside the bracket (the error squares).
+        BISECTIONS halvings, then NEWTON_STEPS Newton steps kept inside the bracket (each squares the error).
         """
         f_lo = delta_omega + self.h_rad_s(lo)
         for _ in range(BISECTIONS):
@@ -227,11 +244,12 @@ class PhaseModel:
             lo, f_lo = np.where(left, mid, lo), np.where(left, f_mid, f_lo)
             hi = np.where(left, hi, mid)
         x = 0.5 * (lo + hi)
-        slope = self.slope_per_s(x)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = x - (delta_omega + self.h_rad_s(x)) / slope
-        inside = np.isfinite(newton) & (newton >= np.minimum(lo, hi)) & (newton <= np.maximum(lo, hi))
-        return np.where(inside, newton, x)
+        low, high = np.minimum(lo, hi), np.maximum(lo, hi)
+        for _ in range(NEWTON_STEPS):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                newton = x - (delta_omega + self.h_rad_s(x)) / self.slope_per_s(x)
+            x = np.where(np.isfinite(newton) & (newton >= low) & (newton <= high), newton, x)
+        return x
 
     def states(self, delta_omega_rad_s: float = 0.0) -> tuple[LockedState, ...]:
         """The phase-locked states at ``delta_omega_rad_s`` (zeros of Delta Omega + H), by phase in [0, 2 pi/3)."""

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 from spinner_common.verbs import run_verb
-from spinner_sim import atlas
 from spinner_sim.analysis import pair_params, wavelength_mm
 from spinner_sim.cli import SweepVerb
 from spinner_sim.dynamics import SpinnerModel
@@ -15,6 +14,8 @@ from spinner_sim.pair_map import PERIOD_RAD
 from spinner_sim.params import Drive, SimParams
 from spinner_sim.phase_model import pair_phase_model
 from spinner_sim.phase_model_cli import PhaseModelVerb
+
+from spinner_sim import atlas
 
 BASE = SimParams()
 LAMBDA_MM = wavelength_mm(BASE)
@@ -88,7 +89,7 @@ def test_drift_rate_outside_the_band_within_20_percent_of_the_full_model(models)
 
 def test_locked_state_follows_delta_omega_and_the_drift_rate_vanishes_inside(models):
     pm = models[(28.0, 2)]
-    lo, hi = pm.band
+    hi = pm.band[1]
     state = pm.attractor(0.0, 0.5 * hi)
     assert state is not None and state.stable
     assert abs(0.5 * hi + float(pm.h_rad_s(state.phi_rad))) < 1e-12

@@ -39,7 +39,7 @@ def analyze_recording(path: Path, out_dir: Path, plots: bool = True,
     record = load_session(path, pair)
     return write_outputs(out_dir, str(path), "session", [record.tracked], [analyze_pair(record.tracked)],
                          truth=analyze_pair(record.truth) if record.truth is not None else None,
-                         tracking=record.tracking, warnings=record.warnings, plots=plots)
+                         tracking=record.tracking, warnings=record.warnings, plots=plots, network=record.network)
 
 
 def analyze_table(path: Path, out_dir: Path, plots: bool = True, pair: tuple[int, int] | None = None) -> AnalysisResult:

@@ -14,6 +14,7 @@ import numpy as np
 import yaml
 from spinner_common.phase import fold_phase
 
+from .network import NetworkResult
 from .pair import AnalysisResult, PairResult, PairSeries, TrackingError, bistable_split
 from .plots import plot_phase_difference, plot_speeds_and_phase, plot_tracking_error
 
@@ -51,6 +52,7 @@ def write_outputs(
     tracking: TrackingError | None = None,
     warnings: list[str] | None = None,
     plots: bool = True,
+    network: NetworkResult | None = None,
 ) -> AnalysisResult:
     """Write phase.csv, the plots (unless ``plots`` is False) and summary.yaml into ``out_dir``.
 
@@ -77,6 +79,7 @@ def write_outputs(
     result = AnalysisResult(
         source=source, kind=kind, pairs=tuple(results), bistable=bistable_split(results),
         truth=truth, tracking=tracking, files=(*files, out_dir / "summary.yaml"), warnings=tuple(all_warnings),
+        network=network,
     )
     (out_dir / "summary.yaml").write_text(yaml.safe_dump(result.summary(), sort_keys=False))
     for w in all_warnings:

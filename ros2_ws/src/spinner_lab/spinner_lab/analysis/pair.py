@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from spinner_common.phase import (
@@ -25,6 +25,9 @@ from spinner_common.phase import (
     split_bistable,
     trailing_mean,
 )
+
+if TYPE_CHECKING:
+    from .network import NetworkResult
 
 NOMINAL_FREE_SPEED_RAD_S = 0.19  # paper: isolated spinner at 90 Hz, 1.6 g
 DEATH_WINDOW_S = 5.0  # a pair is stopped when its mean speed over the last 5 s (15 frames at 3 fps) is low
@@ -219,7 +222,8 @@ class AnalysisResult:
     ``pairs``: one result per record (one for a session or a simulated trajectory, one
     per trial of the authors' data); ``bistable``: the two-group split of their mean
     phases when there are several records; ``truth``/``tracking``: the ground-truth
-    pair and the tracker-vs-truth error of a simulated session.
+    pair and the tracker-vs-truth error of a simulated session; ``network``: every pair of a
+    session's spinners and their order parameter (summary keys ``spinner_pairs``, ``order_parameter``).
     """
 
     source: str
@@ -230,6 +234,7 @@ class AnalysisResult:
     tracking: TrackingError | None = None
     files: tuple[Path, ...] = ()
     warnings: tuple[str, ...] = ()
+    network: NetworkResult | None = None
 
     @property
     def mode(self) -> str:
@@ -254,6 +259,8 @@ class AnalysisResult:
             out["ground_truth"] = self.truth.summary()
         if self.tracking is not None:
             out["tracking_error"] = self.tracking.summary()
+        if self.network is not None:
+            out.update(self.network.summary())
         out["files"] = [p.name for p in self.files]
         out["warnings"] = list(self.warnings)
         return out

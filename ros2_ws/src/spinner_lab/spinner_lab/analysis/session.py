@@ -22,6 +22,7 @@ import yaml
 from ..isolation import GRAPH_RECORD
 from ..run_config import spinners_of
 from ..session import SessionReader, resolve_bag
+from .network import NetworkResult, analyze_network
 from .pair import PairSeries, TrackingError
 from .states import StateSample, pair_from_states, truth_error
 
@@ -38,6 +39,7 @@ class SessionRecord:
     truth: PairSeries | None = None
     tracking: TrackingError | None = None
     warnings: list[str] = field(default_factory=list)
+    network: NetworkResult | None = None
 
 
 def run_free_speed(run_yaml: Path | None, warnings: list[str]) -> float | None:
@@ -120,12 +122,13 @@ def read_session_states(path: str | Path) -> tuple[list[StateSample], list[State
 
 
 def load_session(path: str | Path, pair: tuple[int, int] | None = None) -> SessionRecord:
-    """A session's tracked pair (``pair`` ids, default the two seen most), its ground truth and tracking error."""
+    """A session's tracked pair (``pair`` ids, default the two seen most), its ground truth and tracking error,
+    and every pair of its spinners with their order parameter (:mod:`.network`)."""
     states, truth, run_yaml, warnings = read_session_states(path)
     free = run_free_speed(run_yaml, warnings)
     graph_warnings(run_yaml, warnings)
     tracked, stamps, ids = pair_from_states(states, free, STATE_TOPIC, warnings, pair)
-    record = SessionRecord(tracked, warnings=warnings)
+    record = SessionRecord(tracked, warnings=warnings, network=analyze_network(states, free, STATE_TOPIC, warnings))
     if truth:
         try:
             record.truth = pair_from_states(truth, free, TRUTH_TOPIC, warnings, ids)[0]

@@ -26,6 +26,7 @@ import numpy as np
 from spinner_common.phase import DEATH_FRACTION, MODE_TOLERANCE_RAD, classify, fold_phase
 from spinner_common.status import SpinnerStatus
 
+from spinner_lab.analysis.network import frame_angles, order_parameter
 from spinner_lab.analysis.pair import DEATH_WINDOW_S, PairSeries, analyze_pair
 from spinner_lab.analysis.states import StateSample, _stitch_resets
 
@@ -77,6 +78,9 @@ class SyncEstimate:
     duration_s: float
     mode: str
     mode_since_ns: int
+    order_parameter: float = math.nan
+    order_parameter_mean: float = math.nan
+    order_parameter_spinners: int = 0
 
     @property
     def mode_code(self) -> int:
@@ -185,6 +189,8 @@ class SyncMonitor:
                                                                                    free_speed_rad_s)
         self._mode = "unknown"
         self._since_ns: int | None = None
+        self._order_ids: tuple[int, ...] | None = None
+        self._order = (math.nan, 0.0, 0)  # R at the last frame holding every spinner, sum of R, such frames
 
     def add(self, sample: StateSample) -> SyncEstimate | None:
         """Take one frame; the state after it, or None when the frame was not usable."""
@@ -193,9 +199,25 @@ class SyncMonitor:
                 return None
             ids = sorted(sample.spinners)[:2]
             self.record = PairRecord((ids[0], ids[1]), self._free_speed)
+        self._add_order(sample)
         if not self.record.add(sample):
             return None
         return self._estimate(sample.stamp_ns)
+
+    def _add_order(self, sample: StateSample) -> None:
+        """R(t) of the frame (:func:`spinner_lab.analysis.network.order_parameter`) over every id seen so far.
+
+        As offline, only frames holding all of them usable count; an id seen for the first time restarts
+        the mean (no earlier frame held it), so the last mean is the session analysis' ``order_parameter``.
+        """
+        seen = set(self._order_ids or ())
+        if not set(sample.spinners) <= seen:
+            self._order_ids = tuple(sorted(seen | set(sample.spinners)))
+            self._order = (math.nan, 0.0, 0)
+        theta = frame_angles(sample, self._order_ids)
+        if theta is not None:
+            r = float(order_parameter(theta))
+            self._order = (r, self._order[1] + r, self._order[2] + 1)
 
     def _estimate(self, stamp_ns: int) -> SyncEstimate:
         rec = self.record
@@ -209,4 +231,7 @@ class SyncMonitor:
             values = estimate(rec.series(), self.thresholds, self.window_samples)
         if values["mode"] != self._mode or self._since_ns is None:
             self._mode, self._since_ns = str(values["mode"]), stamp_ns
-        return SyncEstimate(stamp_ns=stamp_ns, spinner_ids=rec.spinner_ids, mode_since_ns=self._since_ns, **values)
+        r, total, count = self._order
+        return SyncEstimate(stamp_ns=stamp_ns, spinner_ids=rec.spinner_ids, mode_since_ns=self._since_ns,
+                            order_parameter=r, order_parameter_mean=total / count if count else math.nan,
+                            order_parameter_spinners=len(self._order_ids or ()), **values)

@@ -42,7 +42,8 @@ def to_message(est: SyncEstimate, frame_id: str) -> SyncState:
         mean_speed_rad_s=est.mean_speed_rad_s, drift_rate_rad_s=est.drift_rate_rad_s,
         window_samples=est.window_samples, revolution_speed_rad_s=est.revolution_speed_rad_s,
         sample_count=est.sample_count, duration_s=est.duration_s, mode=est.mode_code, mode_name=est.mode,
-        mode_since=ns_to_stamp(est.mode_since_ns),
+        mode_since=ns_to_stamp(est.mode_since_ns), order_parameter=est.order_parameter,
+        order_parameter_mean=est.order_parameter_mean, order_parameter_spinners=est.order_parameter_spinners,
     )
 
 

@@ -35,14 +35,14 @@ def _samples(run, lost: dict[int, int] | None = None) -> list[StateSample]:
     for k, (t, th, om) in enumerate(zip(run.t_s, run.theta_rad, run.omega_rad_s, strict=True)):
         states = {i: (float(th[j]), float(om[j]), int(SpinnerStatus.LOST) if (lost or {}).get(k) == i else 0, False)
                   for j, i in enumerate(IDS)}
-        out.append(StateSample(int(round(t * 1e9)), states, dict.fromkeys(IDS, "main")))
+        out.append(StateSample(round(t * 1e9), states, dict.fromkeys(IDS, "main")))
     return out
 
 
 def _mean_phase(t_s, theta_i, theta_j, omega) -> float:
     """Folded one-revolution trailing mean of theta_j - theta_i at the end (window from the tail's mean |speed|)."""
     speed = float(np.mean(np.abs(omega[t_s.size // 2:])))
-    window = int(round(2 * math.pi / speed / float(np.median(np.diff(t_s)))))
+    window = round(2 * math.pi / speed / float(np.median(np.diff(t_s))))
     mean = float(np.mean((theta_j - theta_i)[-window:]))
     r = mean % (2 * math.pi / 3)
     return min(r, 2 * math.pi / 3 - r)

@@ -18,6 +18,7 @@ The machine may be shared: the load average is printed (timings scale with it).
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import sys
 import time
@@ -36,6 +37,7 @@ from spinner_sim import atlas, phase_model  # noqa: E402
 BASE = SimParams()
 D_OVER_LAMBDA = (5.0, 10.0)
 DELTA_OMEGA = (-0.03, 0.03)
+SPLITS = (5.0, 6.0, 7.0, 8.0, 9.0, 10.01)  # d/lambda ranges of the agreement's breakdown
 
 
 def load() -> str:
@@ -65,6 +67,17 @@ def compare(name: str, full: list[dict], phase: list[dict], dls: np.ndarray, ste
     print(f"   {name}: mode agrees on {100 * mode:.1f} % of {len(full)} points (target >= 95 %), locked/drift on "
           f"{100 * locked:.1f} %; band edges differ by {np.mean(diffs):.2e} rad/s on average, {worst:.2e} at most "
           f"(grid step {step:.2e} rad/s)")
+    parts = []
+    for lo, hi in itertools.pairwise(SPLITS):
+        sel = [(a, b) for a, b in zip(full, phase, strict=True) if lo <= a["d_over_lambda"] < hi]
+        if sel:
+            parts.append(f"d/lambda [{lo:g}, {hi:g}): {100 * np.mean([a['mode'] == b['mode'] for a, b in sel]):.1f} %")
+    kinds: dict[tuple[str, str], int] = {}
+    for a, b in zip(full, phase, strict=True):
+        if a["mode"] != b["mode"]:
+            kinds[(a["mode"], b["mode"])] = kinds.get((a["mode"], b["mode"]), 0) + 1
+    top = ", ".join(f"{f} -> {p} {n}" for (f, p), n in sorted(kinds.items(), key=lambda kv: -kv[1])[:4])
+    print(f"      by spacing: {'; '.join(parts)}; disagreements (full -> phase model): {top}")
     return float(mode)
 
 

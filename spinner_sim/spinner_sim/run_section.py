@@ -1,7 +1,9 @@
 """The simulator's part of a run description -> the simulator node's parameters (ROS-free).
 
 Sections owned here: ``spinners`` (a list; each ``design``, ``chirality``, ``position_mm``,
-``free_speed_rad_s``, ``theta0_rad``), ``sim`` (``output``, ``follow_shaker``, ``seed`` and the
+``free_speed_rad_s``, ``theta0_rad``) or, instead, ``lattice`` (:mod:`spinner_sim.lattice`; the
+rendered frame is then sized to hold it unless ``camera`` gives ``width_px``/``height_px``),
+``sim`` (``output``, ``follow_shaker``, ``seed`` and the
 model and rendering assumptions ``gamma_ref_g``, ``free_speed_exponent``, ``tau_nu_s``,
 ``illumination_gradient``, ``jitter_mm``, and ``method_torques``: ``direct`` or ``map``), ``camera``
 (the rendered camera: ``width_px``, ``height_px``, ``px_per_mm``, ``frame_rate_hz``, ``noise_dn``, ``blur_px``,
@@ -21,11 +23,12 @@ from typing import Any
 
 from spinner_common.params import ConfigError, checked_value, section_values
 
+from .lattice import frame_size_px, lattice_spinners
 from .node_params import PARAMS
 from .params import Spinner, check_spacing
 from .realism import EFFECT_PARAMS
 
-SECTIONS = ("spinners", "sim", "camera", "real_time_factor")
+SECTIONS = ("spinners", "lattice", "sim", "camera", "real_time_factor")
 """Top-level keys of a run description this package owns."""
 
 SPINNER_KEYS = {"design": "designs", "chirality": "chiralities", "free_speed_rad_s": "free_speeds_rad_s",
@@ -79,10 +82,19 @@ def _spinner(i: int, raw: Any, problems: list[str]) -> dict[str, Any]:
 def spinners_of(run: Mapping[str, Any]) -> list[dict[str, Any]]:
     """The spinners of run description ``run``, each with every key (defaults filled in).
 
-    No ``spinners`` key: one default spinner. Raises ConfigError with every problem found
-    (keys, types, ranges, designs, chiralities; then spinners whose arms would touch).
+    No ``spinners`` key: one default spinner; a ``lattice`` gives its spinners (a ``spinners``
+    list beside it must be its expansion, as a session's run.yaml holds both). Raises ConfigError
+    with every problem found (keys, types, ranges, designs, chiralities; then spinners whose arms
+    would touch).
     """
     raw = run.get("spinners")
+    if "lattice" in run:
+        expanded, problems = lattice_spinners(run["lattice"])
+        if raw is not None and not problems and raw != expanded:
+            problems.append("give either spinners or lattice, not both")
+        if problems:
+            raise ConfigError(problems)
+        raw = expanded
     raw = [{}] if raw is None else raw
     if not isinstance(raw, list) or not raw:
         raise ConfigError([f"spinners must be a non-empty list of spinner mappings, got {raw!r}"])
@@ -131,6 +143,10 @@ def sim_parameters(run: Mapping[str, Any]) -> dict[str, Any]:
     values, found = section_values("camera", camera, PARAMS, CAMERA_KEYS)
     params.update(values)
     problems += found
+    if "lattice" in run and spinners and not found:
+        size = frame_size_px(spinners, params.get("px_per_mm", _SPECS["px_per_mm"].default))
+        params.setdefault("width_px", size[0])
+        params.setdefault("height_px", size[1])
     if "real_time_factor" in run:
         typed, problem = checked_value(_SPECS["real_time_factor"], run["real_time_factor"], "real_time_factor")
         problems += [problem] if problem else []

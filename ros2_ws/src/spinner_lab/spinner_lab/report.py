@@ -21,6 +21,7 @@ PLOT_TITLES = {
     "phase_difference.png": "Phase difference and its one-revolution mean",
     "speeds_and_phase.png": "Angular speeds and phase difference",
     "tracking_error.png": "Tracker angle minus ground truth",
+    "bond_map.png": "Nearest-neighbour pair modes (bond map) and the order parameter",
 }
 _STYLE = """body{font-family:sans-serif;margin:2em auto;max-width:72em;color:#222}
 table{border-collapse:collapse;margin:1em 0}th,td{border:1px solid #bbb;padding:.3em .6em;text-align:right}
@@ -66,6 +67,11 @@ def _extras(summary: dict) -> str:
                      + " rad; max " + ", ".join(_fmt(x, 3) for x in t.get("max_abs_rad", []))
                      + f" rad; branch slips {escape(str(t.get('branch_slips')))}; "
                      + f"{_fmt(t.get('paired_samples'))} paired samples.</p>")
+    if summary.get("order_parameter") is not None:
+        bonds = ", ".join(f"{escape(str(m))} {n}" for m, n in (summary.get("bond_modes") or {}).items())
+        parts.append(f"<p>{len(summary.get('spinner_pairs') or [])} spinner pairs; order parameter "
+                     f"R = |mean exp(3i&theta;)| = {_fmt(summary['order_parameter'], 3)}"
+                     + (f"; nearest-neighbour bonds: {bonds}" if bonds else "") + ".</p>")
     warnings = summary.get("warnings") or []
     if warnings:
         parts.append("<h2>Warnings</h2><ul>" + "".join(f"<li class=\"warn\">{escape(str(w))}</li>" for w in warnings)

@@ -16,7 +16,7 @@ from spinner_common.phase import fold_phase
 
 from .network import NetworkResult
 from .pair import AnalysisResult, PairResult, PairSeries, TrackingError, bistable_split
-from .plots import plot_phase_difference, plot_speeds_and_phase, plot_tracking_error
+from .plots import plot_bond_map, plot_phase_difference, plot_speeds_and_phase, plot_tracking_error
 
 LOG = logging.getLogger("spinner_lab.analysis")
 PHASE_CSV_COLUMNS = (
@@ -73,6 +73,8 @@ def write_outputs(
         files.append(err_path)
         if plots:
             files.append(plot_tracking_error(out_dir / "tracking_error.png", tracking))
+    if plots and network is not None and network.positions_mm is not None and len(network.spinner_ids) > 2:
+        files.append(plot_bond_map(out_dir / "bond_map.png", network))
     all_warnings = list(warnings or [])
     for s in series:
         all_warnings.extend(w for w in s.warnings if w not in all_warnings)

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from spinner_common.phase import ANTI_PHASE_RAD, fold_phase, trailing_mean
 
+from .network import NetworkResult
 from .pair import PairResult, PairSeries, TrackingError
 
 _FAINT = 0.3
@@ -104,6 +105,41 @@ def plot_tracking_error(path: Path, tracking: TrackingError) -> Path:
     ax.set_xlabel("t (s)")
     ax.set_ylabel("tracked - true theta (rad)")
     ax.legend(fontsize=8)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+BOND_COLOURS = {"in-phase": "tab:blue", "anti-phase": "tab:red", "intermediate": "tab:green", "drift": "0.6",
+                "amplitude-death": "k"}
+
+
+def plot_bond_map(path: Path, network: NetworkResult) -> Path:
+    """The frustration picture: spinners at their centres (mm), nearest-neighbour bonds coloured by the pair's mode.
+
+    The title carries the mean order parameter R.
+    """
+    pos = network.positions_mm or {}
+    fig, ax = plt.subplots(figsize=(6.0, 5.5))
+    for b in network.bonds:
+        (x1, y1), (x2, y2) = pos[b.spinner_ids[0]], pos[b.spinner_ids[1]]
+        ax.plot([x1, x2], [y1, y2], color=BOND_COLOURS.get(b.mode, "m"), lw=3.0, solid_capstyle="round")
+    xy = np.array([pos[i] for i in network.spinner_ids])
+    ax.scatter(xy[:, 0], xy[:, 1], s=220, color="w", edgecolors="k", zorder=3)
+    for i, (x, y) in zip(network.spinner_ids, xy, strict=True):
+        ax.text(x, y, str(i), ha="center", va="center", fontsize=8, zorder=4)
+    for mode in dict.fromkeys(b.mode for b in network.bonds):
+        ax.plot([], [], color=BOND_COLOURS.get(mode, "m"), lw=3.0, label=mode)
+    if network.bonds:
+        ax.legend(fontsize=8, loc="upper right")
+    r = network.order_parameter_mean
+    ax.set_title(f"nearest-neighbour pair modes; order parameter R = {r:.3f}" if math.isfinite(r)
+                 else "nearest-neighbour pair modes", fontsize=10)
+    ax.set_aspect("equal")
+    ax.margins(0.15)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path

@@ -61,6 +61,19 @@ def run_free_speed(run_yaml: Path | None, warnings: list[str]) -> float | None:
     return float(np.mean([abs(s["free_speed_rad_s"]) for s in spinners]))
 
 
+def run_positions(run_yaml: Path | None) -> dict[int, tuple[float, float]] | None:
+    """The spinners' centres (mm) by id (id k is the run's k-th spinner, as the simulator and tracker
+    number them) from ``run_yaml``; None if unknown (:func:`run_free_speed` warns about that file)."""
+    if run_yaml is None:
+        return None
+    try:
+        doc = yaml.safe_load(run_yaml.read_text(encoding="utf-8"))
+        spinners = spinners_of(doc if isinstance(doc, dict) and "run" in doc else {"run": doc or {}})
+    except (OSError, yaml.YAMLError, ValueError, TypeError, AttributeError):
+        return None
+    return {k + 1: (float(s["position_mm"][0]), float(s["position_mm"][1])) for k, s in enumerate(spinners)}
+
+
 def graph_warnings(run_yaml: Path | None, warnings: list[str]) -> None:
     """Warn when the run's graph record (``graph.yaml`` beside ``run.yaml``) names publishers from outside
     the run: their messages on the recorded topics may be in the recording (:mod:`spinner_lab.isolation`)."""
@@ -128,7 +141,8 @@ def load_session(path: str | Path, pair: tuple[int, int] | None = None) -> Sessi
     free = run_free_speed(run_yaml, warnings)
     graph_warnings(run_yaml, warnings)
     tracked, stamps, ids = pair_from_states(states, free, STATE_TOPIC, warnings, pair)
-    record = SessionRecord(tracked, warnings=warnings, network=analyze_network(states, free, STATE_TOPIC, warnings))
+    network = analyze_network(states, free, STATE_TOPIC, warnings, truth, run_positions(run_yaml))
+    record = SessionRecord(tracked, warnings=warnings, network=network)
     if truth:
         try:
             record.truth = pair_from_states(truth, free, TRUTH_TOPIC, warnings, ids)[0]

@@ -31,6 +31,7 @@ setup(
             "torque-map = spinner_sim.cli:TorqueMapVerb",
             "wavefield = spinner_sim.cli:WavefieldVerb",
             "phase-model = spinner_sim.phase_model_cli:PhaseModelVerb",
+            "lattice-atlas = spinner_sim.phase_model_cli:LatticeAtlasVerb",
         ],
     },
 )

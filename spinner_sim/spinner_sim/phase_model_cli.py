@@ -85,3 +85,56 @@ class PhaseModelVerb(Verb):
             print(f"  none: phi drifts at {float(pm.drift_rates_rad_s(args.delta_omega)[0]):+.6g} rad/s")
         print(f"locking band: Delta Omega in [{lo:+.6g}, {hi:+.6g}] rad/s (width {hi - lo:.6g} rad/s)")
         return 0
+
+
+class LatticeAtlasVerb(Verb):
+    """``spinner-lab lattice-atlas``: the phase model of lattices over N and d/lambda (local cores or Dask)."""
+
+    help = ("order parameter and nearest-neighbour bond modes of spinner lattices from the phase model, over N and "
+            "d/lambda; CSV, one row per lattice (local cores or a Dask cluster)")
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        from .lattice import KINDS
+        from .phase_model import DEFAULT_ORDER
+
+        _add_config_options(parser)
+        parser.add_argument("--lattice-kind", choices=KINDS, default="hexagonal")
+        parser.add_argument("--n", default="7,19,37", help="lattice sizes, comma list (2..100)")
+        parser.add_argument("--d-over-lambda-min", type=float, default=5.0)
+        parser.add_argument("--d-over-lambda-max", type=float, default=10.0)
+        parser.add_argument("--n-d", type=int, default=21, help="number of d/lambda values")
+        parser.add_argument("--revolutions", type=float, default=20.0, help="simulated revolutions of the phase model")
+        parser.add_argument("--spread-rad-s", type=float, default=0.0, help="free-speed spread (normal sigma), rad/s")
+        parser.add_argument("--seeds", type=int, default=1, help="random starts (and speed draws) per point")
+        parser.add_argument("--order", type=int, choices=(1, 2), default=DEFAULT_ORDER,
+                            help="pair averaging order (2 is used pairwise: three-body terms left out; default "
+                                 f"{DEFAULT_ORDER})")
+        parser.add_argument("--workers", type=int, help="local processes (default: all cores)")
+        parser.add_argument("--scheduler", help="Dask scheduler address; run on that cluster instead")
+        parser.add_argument("--out", type=Path, required=True, help="CSV to write")
+
+    def main(self, args: argparse.Namespace) -> int:
+        from .atlas import write_rows_csv
+        from .lattice_phase import lattice_atlas
+
+        base = _params(_config_dict(args))
+        try:
+            n_values = [int(v) for v in args.n.split(",") if v.strip()]
+        except ValueError:
+            raise CliError(f"--n must be a comma list of integers, got {args.n!r}") from None
+        if args.n_d < 1 or args.seeds < 1:
+            raise CliError("--n-d and --seeds must be >= 1")
+        if not 0.0 < args.d_over_lambda_min <= args.d_over_lambda_max:
+            raise CliError("need 0 < --d-over-lambda-min <= --d-over-lambda-max")
+        if args.workers is not None and args.workers < 1:
+            raise CliError(f"--workers must be >= 1, got {args.workers}")
+        dl = np.linspace(args.d_over_lambda_min, args.d_over_lambda_max, args.n_d)
+        try:
+            rows = lattice_atlas(base, args.lattice_kind, n_values, dl, revolutions=args.revolutions,
+                                 spread_rad_s=args.spread_rad_s, seeds=range(args.seeds), order=args.order,
+                                 workers=args.workers, scheduler_address=args.scheduler)
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+        write_rows_csv(rows, args.out)
+        print(f"wrote {args.out}: {len(rows)} lattices")
+        return 0

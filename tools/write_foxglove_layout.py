@@ -3,8 +3,9 @@
 Built with foxglove-sdk's typed layouts, so that a panel or field name the app does not know
 fails here instead of in the viewer. Panels: the camera (JPEG) with the tracker's detections;
 phi and its one-revolution mean; the folded mean between the in-phase (0) and anti-phase
-(pi/3) lines; Omega 1 and Omega 2; gamma measured vs set; the shaker's state and the sync mode
-over time; the set-point parameters. Run after changing a topic or field of the view:
+(pi/3) lines, with the order parameter R of all spinners; Omega 1 and Omega 2; gamma measured
+vs set; the shaker's state and the sync mode over time; the set-point parameters. Run after
+changing a topic or field of the view:
 
     python tools/write_foxglove_layout.py [OUT]
 """
@@ -48,8 +49,9 @@ def layout() -> Layout:
         annotations={"/camera/view/detections": ImageAnnotationSettings(visible=True)})))
     phi = _plot("phi and its one-revolution mean (rad)", ("/sync/state.phi_rad", "phi"),
                 ("/sync/state.phi_mean_rad", "one-revolution mean"))
-    folded = _plot("folded mean phase (rad): 0 in-phase, pi/3 anti-phase", ("/sync/state.phi_mean_folded_rad",
-                                                                            "folded mean"),
+    folded = _plot("folded mean phase (rad): 0 in-phase, pi/3 anti-phase; order parameter R (0..1)",
+                   ("/sync/state.phi_mean_folded_rad", "folded mean"),
+                   ("/sync/state.order_parameter", "order parameter R, all spinners"),
                    min_y_value=0.0, max_y_value=math.pi / 3)
     speeds = _plot("Omega 1 and Omega 2 (rad/s)", ("/spinners/state.spinners[0].omega_rad_s", "Omega 1"),
                    ("/spinners/state.spinners[1].omega_rad_s", "Omega 2"))

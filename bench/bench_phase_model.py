@@ -12,6 +12,10 @@
    where the mode agrees (target >= 95 %), the locked/drift agreement alone, and per column the
    band edges (the extreme locked Delta Omega of each atlas; the mean |difference| and the
    largest), with the full model's wall time.
+3. Lattices (hexagonal, 90 Hz, 1.6 g, 20 revolutions from seeded random angles): the lattice phase
+   model (order 2, pairwise) against the full model (map) for N = 7 at d/lambda 6, 7, 7.86, 9, 10 and
+   three seeds, from the same angles (nearest-neighbour bond modes agreeing, |R difference|, both wall
+   times), and the phase model's time per lattice at N = 37 and 100 (all pairs).
 The machine may be shared: the load average is printed (timings scale with it).
 """
 
@@ -29,7 +33,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "spinner_common"), str(ROOT / "spinner_sim")]
 
-from spinner_sim.params import SimParams  # noqa: E402
+from spinner_sim.analysis import wavelength_mm  # noqa: E402
+from spinner_sim.dynamics import SpinnerModel  # noqa: E402
+from spinner_sim.lattice import sites_mm  # noqa: E402
+from spinner_sim.lattice_phase import initial_state, integrate, lattice_atlas, lattice_phase_model, outcome  # noqa: E402
+from spinner_sim.params import Integrator, SimParams, Spinner  # noqa: E402
 from spinner_sim.sweep import default_workers  # noqa: E402
 
 from spinner_sim import atlas, phase_model  # noqa: E402
@@ -106,7 +114,47 @@ def main() -> int:
     step = float(dws[1] - dws[0]) if dws.size > 1 else float("nan")
     for order in (1, 2):
         compare(f"order {order}", full, phase_model.locking_band_atlas(BASE, dls, dws, order=order), dls, step)
+    bench_lattices()
     return 0
+
+
+def bench_lattices() -> None:
+    lam, omega, revolutions = wavelength_mm(BASE), BASE.spinners[0].free_speed_rad_s, 20.0
+    t_end = revolutions * 2 * np.pi / omega
+    agree = total = 0
+    r_diff, t_phase, t_full = [], 0.0, 0.0
+    for dl in (6.0, 7.0, 7.86, 9.0, 10.0):
+        centres = sites_mm("hexagonal", 7, dl * lam)
+        for seed in range(3):
+            free, theta0 = initial_state(7, seed, omega, 0.0)
+            t0 = time.perf_counter()
+            r_phase, modes_phase = phase_model_lattice(centres, free, theta0, t_end)
+            t_phase += time.perf_counter() - t0
+            spinners = tuple(Spinner(position_mm=tuple(c), theta0_rad=float(t)) for c, t in zip(centres, theta0,
+                                                                                                 strict=True))
+            t0 = time.perf_counter()
+            run = SpinnerModel(BASE.replace(spinners=spinners, integrator=Integrator(t_end_s=t_end, sample_hz=3.0)),
+                               torques="map").simulate()
+            t_full += time.perf_counter() - t0
+            r_full, modes_full = outcome(run.t_s, run.theta_rad, centres, omega)
+            r_diff.append(abs(r_full - r_phase))
+            agree += sum(a == b for a, b in zip(modes_full, modes_phase, strict=True))
+            total += len(modes_full)
+    print(f"3. hexagonal N = 7, 5 spacings x 3 seeds: bond modes agree on {agree} of {total} bonds "
+          f"({100 * agree / total:.1f} %), |R(phase) - R(full)| {np.mean(r_diff):.3f} on average, "
+          f"{max(r_diff):.3f} at most; phase model {t_phase:.1f} s, full model (map) {t_full:.1f} s; {load()}")
+    for n in (37, 100):
+        t0 = time.perf_counter()
+        lattice_atlas(BASE, "hexagonal", [n], [7.86], revolutions=revolutions, workers=1, progress=False)
+        print(f"   phase model, hexagonal N = {n} ({n * (n - 1) // 2} pairs), 20 revolutions: "
+              f"{time.perf_counter() - t0:.1f} s per lattice, one process")
+
+
+def phase_model_lattice(centres: np.ndarray, free: np.ndarray, theta0: np.ndarray,
+                        t_end: float) -> tuple[float, list[str]]:
+    """(R, bond modes) of the lattice phase model from ``theta0``, as an atlas row computes them."""
+    t, theta = integrate(lattice_phase_model(BASE, centres, free), theta0, t_end)
+    return outcome(t, theta, centres, float(BASE.spinners[0].free_speed_rad_s))
 
 
 if __name__ == "__main__":

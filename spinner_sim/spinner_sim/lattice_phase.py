@@ -36,6 +36,8 @@ from .sweep import run_tasks
 
 NEIGHBOUR_TOLERANCE = 1.05  # bonds: pairs at most this times the nearest distance apart (as the session analysis)
 DEFAULT_DT_S = 0.5
+TRIM = 1e-12
+"""Harmonics whose coefficients stay below this fraction of the largest are dropped (the maps hold 1e-9)."""
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,11 @@ class LatticePhaseModel:
     def rates(self, theta: np.ndarray) -> np.ndarray:
         """dtheta/dt (N,) at angles ``theta`` (N,), rad/s."""
         i, j = self.pairs[:, 0], self.pairs[:, 1]
-        powers = np.exp(3j * (theta[j] - theta[i]))[:, None] ** np.arange(self.coef.shape[-1])  # (P, L)
+        z = np.exp(3j * (theta[j] - theta[i]))
+        powers = np.empty((z.size, self.coef.shape[-1]), dtype=complex)  # z^l, l = 0..L-1
+        powers[:, 0] = 1.0
+        for k in range(1, powers.shape[1]):
+            powers[:, k] = powers[:, k - 1] * z
         s = np.einsum("pl,pkl->pk", powers, self.coef).real  # (P, 2): S_a on i, S_b on j
         n = theta.shape[0]
         return self.free_speed_rad_s + np.bincount(i, s[:, 0], n) + np.bincount(j, s[:, 1], n)
@@ -71,6 +77,8 @@ def lattice_phase_model(base: SimParams, centres_mm: np.ndarray, free_speed_rad_
         m = models[x]
         cos, sin = m.first_cos + m.second_cos, m.first_sin + m.second_sin
         coef[k, :, : cos.shape[-1]] = cos - 1j * sin
+    kept = np.flatnonzero(np.max(np.abs(coef), axis=(0, 1)) > TRIM * np.max(np.abs(coef)))
+    coef = coef[:, :, : kept.max() + 1] if kept.size else coef[:, :, :1]
     return LatticePhaseModel(np.column_stack([i, j]), coef, np.asarray(free_speed_rad_s, dtype=float))
 
 
@@ -94,25 +102,45 @@ def integrate(model: LatticePhaseModel, theta0_rad: np.ndarray, t_end_s: float, 
     return t, np.column_stack([np.interp(t, steps, arr[:, k]) for k in range(arr.shape[1])])
 
 
+def initial_state(n: int, seed: int, free_speed_rad_s: float, spread_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(free speeds (n,), angles (n,)) of an atlas point: speeds normal about ``free_speed_rad_s`` (sigma
+    ``spread_rad_s``), angles uniform over one period, from ``seed``."""
+    rng = np.random.default_rng(seed)
+    free = free_speed_rad_s + spread_rad_s * rng.standard_normal(n)
+    return free, rng.uniform(0.0, SYMMETRY_PERIOD_RAD, n)
+
+
+def outcome(t_s: np.ndarray, theta_rad: np.ndarray, centres_mm: np.ndarray,
+            free_speed_rad_s: float) -> tuple[float, list[str]]:
+    """(mean R over the last revolution, the nearest-neighbour bonds' modes) of a lattice trajectory (T, N).
+
+    Modes by ``spinner_common.phase.classify`` of each bond's phase difference (smoothing window one
+    revolution at the free speed), bonds in (i, j) order, i < j.
+    """
+    omega = abs(free_speed_rad_s)
+    window = max(1, round(2.0 * math.pi / omega / float(np.median(np.diff(t_s)))))
+    r = float(np.mean(np.abs(np.mean(np.exp(3j * theta_rad[-window:]), axis=1))))
+    i, j = np.triu_indices(len(centres_mm), 1)
+    d = np.hypot(*(centres_mm[j] - centres_mm[i]).T)
+    near = d <= NEIGHBOUR_TOLERANCE * d.min()
+    speeds = np.abs(np.gradient(theta_rad, t_s, axis=0))
+    modes = [classify(t_s, theta_rad[:, b] - theta_rad[:, a], speeds[:, [a, b]], reference_speed_rad_s=omega,
+                      revolution_speed_rad_s=omega).mode for a, b in zip(i[near], j[near], strict=True)]
+    return r, modes
+
+
 def _lattice_row(task: dict[str, Any]) -> dict[str, Any]:
     """One atlas row: one lattice (kind, n, spacing), integrated from seeded random angles."""
     base: SimParams = task["base"]
     centres = sites_mm(task["kind"], task["n"], task["spacing_mm"])
-    rng = np.random.default_rng(task["seed"])
     omega = base.spinners[0].free_speed_rad_s
-    free = omega + task["spread_rad_s"] * rng.standard_normal(task["n"])
+    free, theta0 = initial_state(task["n"], task["seed"], omega, task["spread_rad_s"])
     model = lattice_phase_model(base, centres, free, task["order"], task["map_rel_tol"])
     t_end = task["revolutions"] * 2.0 * math.pi / abs(omega)
-    t, theta = integrate(model, rng.uniform(0.0, SYMMETRY_PERIOD_RAD, task["n"]), t_end)
-    window = max(1, round(2.0 * math.pi / abs(omega) * EXPERIMENT_FRAME_RATE_HZ))
-    r = np.abs(np.mean(np.exp(3j * theta[-window:]), axis=1))
-    d = np.hypot(*(centres[model.pairs[:, 1]] - centres[model.pairs[:, 0]]).T)
-    bonds = model.pairs[d <= NEIGHBOUR_TOLERANCE * d.min()]
-    speeds = np.abs(np.gradient(theta, t, axis=0))
-    modes = [classify(t, theta[:, b] - theta[:, a], speeds[:, [a, b]], reference_speed_rad_s=abs(omega),
-                      revolution_speed_rad_s=abs(omega)).mode for a, b in bonds]
+    t, theta = integrate(model, theta0, t_end)
+    r, modes = outcome(t, theta, centres, omega)
     return {"kind": task["kind"], "n": task["n"], "d_over_lambda": task["d_over_lambda"],
-            "spacing_mm": task["spacing_mm"], "order_parameter": float(np.mean(r)), "bonds": len(modes),
+            "spacing_mm": task["spacing_mm"], "order_parameter": r, "bonds": len(modes),
             "bonds_in_phase": modes.count("in-phase"), "bonds_anti_phase": modes.count("anti-phase"),
             "bonds_intermediate": modes.count("intermediate"), "bonds_drift": modes.count("drift"),
             "spread_rad_s": task["spread_rad_s"], "seed": task["seed"], "order": task["order"],

@@ -94,3 +94,18 @@ def test_a_pair_without_enough_frames_is_left_out_with_a_warning(run):
     assert [p.spinner_ids for p in net.pairs] == [(1, 2)]
     assert any("pair 1-3 not analysed" in w for w in warnings)
     assert net.order_parameter.size == 3
+
+
+def test_analyze_of_a_simulate_csv_reports_every_pair_and_the_order_parameter(run, tmp_path):
+    import yaml
+    from spinner_lab.analysis.analyze import analyze_session
+    from spinner_sim.cli import write_trajectory_csv
+
+    csv = tmp_path / "three.csv"
+    write_trajectory_csv(run, csv)
+    analyze_session(csv, tmp_path / "out", plots=False)
+    summary = yaml.safe_load((tmp_path / "out" / "summary.yaml").read_text())
+    net = analyze_network(_samples(run), None, "three", [])
+    assert summary["spinner_pairs"] == [p.summary() for p in net.pairs]
+    r_t = np.abs(np.mean(np.exp(3j * run.theta_rad), axis=1))
+    assert summary["order_parameter"] == pytest.approx(float(np.mean(r_t)), abs=1e-12)

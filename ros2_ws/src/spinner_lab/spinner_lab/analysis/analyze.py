@@ -23,10 +23,11 @@ from pathlib import Path
 import yaml
 
 from .authors_data import SWEEPS, is_authors_csv, is_authors_data_dir, load_authors_csv, load_authors_data, read_sweep
+from .network import analyze_network
 from .outputs import write_outputs
 from .pair import AnalysisResult, PairResult, PairSeries, analyze_pair
 from .session import load_session
-from .tables import is_long_table, load_long_table, load_trajectory_csv, read_header
+from .tables import is_long_table, load_long_table, load_trajectory_csv, read_header, read_long_table, trajectory_states
 
 
 def _analyze(series: list[PairSeries], windows: list[int | None]) -> list[PairResult]:
@@ -46,13 +47,18 @@ def analyze_table(path: Path, out_dir: Path, plots: bool = True, pair: tuple[int
     """Analyse a trajectory CSV or a long table (track CSV, ground truth) into ``out_dir``."""
     if is_long_table(read_header(path)):
         series, kind = load_long_table(path, pair), "long-table-csv"
+        states = read_long_table(path)
     else:
         try:
             series, kind = load_trajectory_csv(path, pair or (1, 2)), "trajectory-csv"
         except ValueError as exc:
             raise ValueError(f"{exc}; expected a spinner-lab simulate CSV, a spinner-lab track CSV "
                              f"or an authors' data CSV") from None
-    return write_outputs(out_dir, str(path), kind, [series], [analyze_pair(series)], plots=plots)
+        states = trajectory_states(path)
+    warnings: list[str] = []
+    network = analyze_network(states, series.free_speed_rad_s, path.stem, warnings)
+    return write_outputs(out_dir, str(path), kind, [series], [analyze_pair(series)], plots=plots, warnings=warnings,
+                         network=network)
 
 
 def analyze_authors_csv(path: str | Path, out_dir: str | Path, plots: bool = True) -> AnalysisResult:

@@ -65,6 +65,23 @@ def load_trajectory_csv(path: str | Path, pair: tuple[int, int] = (1, 2)) -> Pai
                       spinner_ids=pair)
 
 
+def trajectory_states(path: str | Path) -> list[StateSample]:
+    """Every spinner of a ``spinner-lab simulate`` CSV as one sample per row (ids 1..N, status OK)."""
+    path = Path(path)
+    header = read_header(path)
+    try:
+        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f"{path}: unreadable trajectory CSV: {exc}") from None
+    col = {name: table[:, k] for k, name in enumerate(header)}
+    ids = [k for k in range(1, len(header)) if f"theta_{k}_rad" in col]
+    omega = {k: col.get(f"omega_{k}_rad_s", np.zeros(table.shape[0])) for k in ids}
+    return [StateSample(round(float(t) * 1e9),
+                        {k: (float(col[f"theta_{k}_rad"][r]), float(omega[k][r]), SpinnerStatus.OK, False)
+                         for k in ids}, dict.fromkeys(ids, ""))
+            for r, t in enumerate(col["t_s"])]
+
+
 def _status(text: str) -> int:
     text = text.strip()
     if not text:

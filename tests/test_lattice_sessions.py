@@ -25,7 +25,7 @@ COMMON = {"mode": "sim", "drive": {"frequency_hz": 90.0, "gamma_g": 1.6},
 HEX7 = {**COMMON, "name": "hex7", "duration_s": 10.0, "real_time_factor": 5.0,
         "lattice": {"kind": "hexagonal", "n": 7, "spacing_mm": 28.0, "seed": 3},
         "sim": {"output": "camera", "seed": 1}, "camera": {"frame_rate_hz": 3.0, "realism": "lab"}}
-LINE3 = {**COMMON, "name": "line3", "duration_s": 40.0, "real_time_factor": 8.0,
+LINE3 = {**COMMON, "name": "line3", "duration_s": 20.0, "real_time_factor": 8.0,
          "lattice": {"kind": "line", "n": 3, "spacing_mm": 28.0, "spread_rad_s": 0.01, "seed": 5},
          "sim": {"output": "model", "seed": 1}}
 

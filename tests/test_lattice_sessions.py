@@ -19,6 +19,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 MSG_DIR = Path(__file__).resolve().parents[1] / "spinner_interfaces" / "msg"
 PERIOD = 2 * math.pi / 3
+RUN_TIMEOUT_S = 300  # 16-25 s each at load 4-6, 54-79 s at load 11 (measured); a hung run fails, not the suite
 TRACKING_RMS_RAD = math.radians(0.03)  # the bound: tracker vs truth <= 0.03 deg RMS per spinner
 COMMON = {"mode": "sim", "drive": {"frequency_hz": 90.0, "gamma_g": 1.6},
           "record": {"exclude": ["^/camera/image_raw$"]}}
@@ -33,8 +34,12 @@ LINE3 = {**COMMON, "name": "line3", "duration_s": 20.0, "real_time_factor": 8.0,
 def _run(tmp: Path, description: dict) -> Path:
     path, out = tmp / "run.yaml", tmp / "session"
     path.write_text(yaml.safe_dump(description))
-    proc = subprocess.run(["spinner-lab", "run", str(path), "--out", str(out)], capture_output=True, text=True,
-                          timeout=600)
+    try:
+        proc = subprocess.run(["spinner-lab", "run", str(path), "--out", str(out)], capture_output=True, text=True,
+                              timeout=RUN_TIMEOUT_S)
+    except subprocess.TimeoutExpired as exc:
+        tail = (exc.stderr or b"")[-3000:]
+        pytest.fail(f"spinner-lab run {description['name']} did not end in {RUN_TIMEOUT_S} s: {tail!r}")
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out
 

@@ -6,6 +6,8 @@ read back with rosbags (an independent reader) and recomputed here with numpy.
 from __future__ import annotations
 
 import math
+import os
+import signal
 import subprocess
 from pathlib import Path
 
@@ -19,7 +21,7 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 MSG_DIR = Path(__file__).resolve().parents[1] / "spinner_interfaces" / "msg"
 PERIOD = 2 * math.pi / 3
-RUN_TIMEOUT_S = 300  # 16-25 s each at load 4-6, 54-79 s at load 11 (measured); a hung run fails, not the suite
+RUN_TIMEOUT_S = 300  # measured 12-25 s each at load 3-6, 54-79 s at load 11; a hung run fails, not the suite
 TRACKING_RMS_RAD = math.radians(0.03)  # the bound: tracker vs truth <= 0.03 deg RMS per spinner
 COMMON = {"mode": "sim", "drive": {"frequency_hz": 90.0, "gamma_g": 1.6},
           "record": {"exclude": ["^/camera/image_raw$"]}}
@@ -34,13 +36,19 @@ LINE3 = {**COMMON, "name": "line3", "duration_s": 20.0, "real_time_factor": 8.0,
 def _run(tmp: Path, description: dict) -> Path:
     path, out = tmp / "run.yaml", tmp / "session"
     path.write_text(yaml.safe_dump(description))
+    proc = subprocess.Popen(["spinner-lab", "run", str(path), "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        proc = subprocess.run(["spinner-lab", "run", str(path), "--out", str(out)], capture_output=True, text=True,
-                              timeout=RUN_TIMEOUT_S)
-    except subprocess.TimeoutExpired as exc:
-        tail = (exc.stderr or b"")[-3000:]
-        pytest.fail(f"spinner-lab run {description['name']} did not end in {RUN_TIMEOUT_S} s: {tail!r}")
-    assert proc.returncode == 0, proc.stderr[-3000:]
+        _stdout, stderr = proc.communicate(timeout=RUN_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGTERM)  # the run stops every node it started
+        try:
+            _stdout, stderr = proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            _stdout, stderr = proc.communicate()
+        pytest.fail(f"spinner-lab run {description['name']} did not end in {RUN_TIMEOUT_S} s: {stderr[-3000:]}")
+    assert proc.returncode == 0, stderr[-3000:]
     return out
 
 

@@ -23,10 +23,11 @@ from pathlib import Path
 import yaml
 
 from .authors_data import SWEEPS, is_authors_csv, is_authors_data_dir, load_authors_csv, load_authors_data, read_sweep
+from .network import analyze_network
 from .outputs import add_recorded_shadow, write_outputs
 from .pair import AnalysisResult, PairResult, PairSeries, analyze_pair
 from .session import load_session
-from .tables import is_long_table, load_long_table, load_trajectory_csv, read_header
+from .tables import is_long_table, load_long_table, load_trajectory_csv, read_header, read_long_table, trajectory_states
 
 
 def _analyze(series: list[PairSeries], windows: list[int | None]) -> list[PairResult]:
@@ -39,7 +40,7 @@ def analyze_recording(path: Path, out_dir: Path, plots: bool = True,
     record = load_session(path, pair)
     result = write_outputs(out_dir, str(path), "session", [record.tracked], [analyze_pair(record.tracked)],
                            truth=analyze_pair(record.truth) if record.truth is not None else None,
-                           tracking=record.tracking, warnings=record.warnings, plots=plots)
+                           tracking=record.tracking, warnings=record.warnings, plots=plots, network=record.network)
     add_recorded_shadow(out_dir, path, plots)  # summary.yaml's shadow, when the run had one
     return result
 
@@ -48,13 +49,18 @@ def analyze_table(path: Path, out_dir: Path, plots: bool = True, pair: tuple[int
     """Analyse a trajectory CSV or a long table (track CSV, ground truth) into ``out_dir``."""
     if is_long_table(read_header(path)):
         series, kind = load_long_table(path, pair), "long-table-csv"
+        states = read_long_table(path)
     else:
         try:
             series, kind = load_trajectory_csv(path, pair or (1, 2)), "trajectory-csv"
         except ValueError as exc:
             raise ValueError(f"{exc}; expected a spinner-lab simulate CSV, a spinner-lab track CSV "
                              f"or an authors' data CSV") from None
-    return write_outputs(out_dir, str(path), kind, [series], [analyze_pair(series)], plots=plots)
+        states = trajectory_states(path)
+    warnings: list[str] = []
+    network = analyze_network(states, series.free_speed_rad_s, path.stem, warnings)
+    return write_outputs(out_dir, str(path), kind, [series], [analyze_pair(series)], plots=plots, warnings=warnings,
+                         network=network)
 
 
 def analyze_authors_csv(path: str | Path, out_dir: str | Path, plots: bool = True) -> AnalysisResult:

@@ -14,8 +14,9 @@ import numpy as np
 import yaml
 from spinner_common.phase import fold_phase
 
+from .network import NetworkResult
 from .pair import AnalysisResult, PairResult, PairSeries, TrackingError, bistable_split
-from .plots import plot_phase_difference, plot_shadow_error, plot_speeds_and_phase, plot_tracking_error
+from .plots import plot_bond_map, plot_phase_difference, plot_shadow_error, plot_speeds_and_phase, plot_tracking_error
 from .shadow import recorded_shadow
 
 LOG = logging.getLogger("spinner_lab.analysis")
@@ -53,6 +54,7 @@ def write_outputs(
     tracking: TrackingError | None = None,
     warnings: list[str] | None = None,
     plots: bool = True,
+    network: NetworkResult | None = None,
 ) -> AnalysisResult:
     """Write phase.csv, the plots (unless ``plots`` is False) and summary.yaml into ``out_dir``.
 
@@ -73,12 +75,15 @@ def write_outputs(
         files.append(err_path)
         if plots:
             files.append(plot_tracking_error(out_dir / "tracking_error.png", tracking))
+    if plots and network is not None and network.positions_mm is not None and len(network.spinner_ids) > 2:
+        files.append(plot_bond_map(out_dir / "bond_map.png", network))
     all_warnings = list(warnings or [])
     for s in series:
         all_warnings.extend(w for w in s.warnings if w not in all_warnings)
     result = AnalysisResult(
         source=source, kind=kind, pairs=tuple(results), bistable=bistable_split(results),
         truth=truth, tracking=tracking, files=(*files, out_dir / "summary.yaml"), warnings=tuple(all_warnings),
+        network=network,
     )
     (out_dir / "summary.yaml").write_text(yaml.safe_dump(result.summary(), sort_keys=False))
     for w in all_warnings:

@@ -22,6 +22,7 @@ import yaml
 from ..isolation import GRAPH_RECORD
 from ..run_config import spinners_of
 from ..session import SessionReader, resolve_bag
+from .network import NetworkResult, analyze_network
 from .pair import PairSeries, TrackingError
 from .states import StateSample, pair_from_states, truth_error
 
@@ -38,6 +39,7 @@ class SessionRecord:
     truth: PairSeries | None = None
     tracking: TrackingError | None = None
     warnings: list[str] = field(default_factory=list)
+    network: NetworkResult | None = None
 
 
 def run_free_speed(run_yaml: Path | None, warnings: list[str]) -> float | None:
@@ -57,6 +59,19 @@ def run_free_speed(run_yaml: Path | None, warnings: list[str]) -> float | None:
         warnings.append(f"{run_yaml}: no usable run description ({exc}); free speed unknown")
         return None
     return float(np.mean([abs(s["free_speed_rad_s"]) for s in spinners]))
+
+
+def run_positions(run_yaml: Path | None) -> dict[int, tuple[float, float]] | None:
+    """The spinners' centres (mm) by id (id k is the run's k-th spinner, as the simulator and tracker
+    number them) from ``run_yaml``; None if unknown (:func:`run_free_speed` warns about that file)."""
+    if run_yaml is None:
+        return None
+    try:
+        doc = yaml.safe_load(run_yaml.read_text(encoding="utf-8"))
+        spinners = spinners_of(doc if isinstance(doc, dict) and "run" in doc else {"run": doc or {}})
+    except (OSError, yaml.YAMLError, ValueError, TypeError, AttributeError):
+        return None
+    return {k + 1: (float(s["position_mm"][0]), float(s["position_mm"][1])) for k, s in enumerate(spinners)}
 
 
 def graph_warnings(run_yaml: Path | None, warnings: list[str]) -> None:
@@ -120,12 +135,14 @@ def read_session_states(path: str | Path) -> tuple[list[StateSample], list[State
 
 
 def load_session(path: str | Path, pair: tuple[int, int] | None = None) -> SessionRecord:
-    """A session's tracked pair (``pair`` ids, default the two seen most), its ground truth and tracking error."""
+    """A session's tracked pair (``pair`` ids, default the two seen most), its ground truth and tracking error,
+    and every pair of its spinners with their order parameter (:mod:`.network`)."""
     states, truth, run_yaml, warnings = read_session_states(path)
     free = run_free_speed(run_yaml, warnings)
     graph_warnings(run_yaml, warnings)
     tracked, stamps, ids = pair_from_states(states, free, STATE_TOPIC, warnings, pair)
-    record = SessionRecord(tracked, warnings=warnings)
+    network = analyze_network(states, free, STATE_TOPIC, warnings, truth, run_positions(run_yaml))
+    record = SessionRecord(tracked, warnings=warnings, network=network)
     if truth:
         try:
             record.truth = pair_from_states(truth, free, TRUTH_TOPIC, warnings, ids)[0]

@@ -50,6 +50,7 @@ from spinner_common.node_utils import (
     DIAG_WARN,
     declare_parameters,
     diagnostic_status,
+    end_process,
     run_node,
 )
 from std_msgs.msg import Empty, Header
@@ -417,7 +418,7 @@ class ShakerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``shaker_node`` (``ros2 run shaker_bridge shaker_node``)."""
-    raise SystemExit(run_node(ShakerNode, "shaker_bridge", args))
+    end_process(run_node(ShakerNode, "shaker_bridge", args))
 
 
 if __name__ == "__main__":

@@ -230,6 +230,28 @@ def run_node(factory: Callable[[], Node], logger_name: str, args: list[str] | No
     return 0
 
 
+def end_process(code: int) -> None:
+    """End a node's process with ``code`` once :func:`run_node` has shut it down cleanly, without the
+    interpreter's finalization: the node is destroyed and its context shut down already, and tearing down
+    numpy, scipy, numba and OpenCV took 0.4-0.7 s per process (measured here: the simulator 0.70 s from
+    SIGINT to its exit, 0.007 s of it the node's own stop), which every run's stop waited for. Python's and
+    C's output buffers are flushed first, so no log line is lost."""
+    import ctypes
+    import os
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+    os._exit(code)
+
+
 PUBLISHED_LOG_PREFIX = "published messages: "
 """The start of :func:`run_node`'s last log line; the rest is a Python dict {topic: messages published}."""
 

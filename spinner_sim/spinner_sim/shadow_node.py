@@ -22,6 +22,7 @@ from spinner_common.node_utils import (
     DIAG_WARN,
     declare_parameters,
     diagnostic_status,
+    end_process,
     ns_to_stamp,
     run_node,
     stamp_to_ns,
@@ -117,7 +118,7 @@ class ShadowNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``shadow_node`` (``ros2 run spinner_sim shadow_node``)."""
-    raise SystemExit(run_node(ShadowNode, "shadow", args))
+    end_process(run_node(ShadowNode, "shadow", args))
 
 
 if __name__ == "__main__":

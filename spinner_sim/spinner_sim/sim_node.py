@@ -40,6 +40,7 @@ from spinner_common.node_utils import (
     ParameterGuard,
     declare_parameters,
     diagnostic_status,
+    end_process,
     given_parameters,
     ns_to_stamp,
     run_node,
@@ -304,7 +305,7 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``sim_node`` (``ros2 run spinner_sim sim_node``)."""
-    raise SystemExit(run_node(SimNode, "spinner_sim", args))
+    end_process(run_node(SimNode, "spinner_sim", args))
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ from spinner_common.node_utils import (
     DIAG_WARN,
     declare_parameters,
     diagnostic_status,
+    end_process,
     given_parameters,
     ns_to_stamp,
     run_node,
@@ -212,7 +213,7 @@ class TrackerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``tracker_node`` (``ros2 run spinner_tracker tracker_node``)."""
-    raise SystemExit(run_node(TrackerNode, "spinner_tracker", args))
+    end_process(run_node(TrackerNode, "spinner_tracker", args))
 
 
 if __name__ == "__main__":

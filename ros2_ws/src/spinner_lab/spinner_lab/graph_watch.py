@@ -43,6 +43,7 @@ from std_msgs.msg import Empty, Header
 from spinner_interfaces.msg import RecorderProgress, ShakerState
 from spinner_lab.isolation import (
     MONITOR_NODE,
+    WALL_CLOCK_TOPICS,
     ForeignPublisher,
     RunGraph,
     SeenNode,
@@ -68,8 +69,6 @@ LIVENESS_S = 1.0
 """The heartbeat stops when the supervisor's main loop has not run for this long (wall s)."""
 
 INFRASTRUCTURE_TOPICS = frozenset({"/rosout", "/parameter_events"})
-WALL_CLOCK_TOPICS = INFRASTRUCTURE_TOPICS | {"/diagnostics", "/shaker/heartbeat"}
-"""Topics published on the wall clock's beat even while a simulated clock holds."""
 
 
 def _init_context(domain_id: int) -> Context:

@@ -51,6 +51,10 @@ LAB_TOPICS = ("shaker/state", "shaker/accel", "shaker/heartbeat", "camera/image_
 
 LAB_SERVICES = ("shaker/set_drive", "shaker/stop", "sim/reset")
 
+WALL_CLOCK_TOPICS = frozenset({"/rosout", "/parameter_events", "/diagnostics", "/shaker/heartbeat"})
+"""Topics published on the wall clock's beat, also while a simulated clock holds or a run stops: they do not
+tell whether the data of a run has all been received."""
+
 MONITOR_NODE = "run_supervisor"
 """The node of a run's own process on its graph (:class:`spinner_lab.graph_watch.RunMonitor`)."""
 """Services (in any namespace) whose server makes a node part of a lab graph."""

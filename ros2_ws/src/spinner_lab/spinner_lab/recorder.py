@@ -39,6 +39,7 @@ from spinner_common.node_utils import split_ros_args
 
 from spinner_interfaces.msg import RecorderProgress
 from spinner_lab import __version__
+from spinner_lab.isolation import WALL_CLOCK_TOPICS
 from spinner_lab.ros_qos import from_rclpy, to_rclpy
 from spinner_lab.session import RUN_RECORD, QueuedWriter, SessionWriter, TopicInfo, adapt_subscription_qos
 from spinner_lab.session.queued_writer import check_queue_bounds
@@ -124,6 +125,8 @@ class RecorderNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self._clock_written = clock_written
         self._last_progress: tuple | None = None
+        self.data_received = 0
+        """Messages received on topics other than the wall-clock beats (:data:`WALL_CLOCK_TOPICS`)."""
         if self._use_sim_time and clock_written is not None:
             self._progress_pub = self.create_publisher(RecorderProgress, PROGRESS_TOPIC, 10)
             self.create_timer(PROGRESS_PERIOD_S, self._publish_progress, clock=steady)
@@ -180,6 +183,8 @@ class RecorderNode(Node):
             if log_ns == 0:
                 log_ns = msg_info["received_timestamp"]
             self._writer.submit(topic, data, log_ns, msg_info["source_timestamp"])
+            if topic not in WALL_CLOCK_TOPICS:
+                self.data_received += 1
             if topic == MARKS_TOPIC and (record := mark_metadata(data)) is not None:
                 self._writer.add_session_record(*record)
 
@@ -230,15 +235,16 @@ DRAIN_QUIET_S = 0.2
 DRAIN_MAX_S = 2.0
 
 
-def drain(node: Node, writer: QueuedWriter) -> None:
-    """On a stop: take what DDS has already delivered, until nothing new came for :data:`DRAIN_QUIET_S`
-    (at most :data:`DRAIN_MAX_S`), so that the last messages of nodes stopped just before are kept."""
+def drain(node: RecorderNode) -> None:
+    """On a stop: take what DDS has already delivered, until no data message (wall-clock beats such as the
+    heartbeat and the diagnostics do not count) came for :data:`DRAIN_QUIET_S` (at most :data:`DRAIN_MAX_S`),
+    so that the last messages of nodes stopped just before are kept."""
     end = time.monotonic() + DRAIN_MAX_S
-    last, quiet_since = writer.received, time.monotonic()
+    last, quiet_since = node.data_received, time.monotonic()
     while time.monotonic() < end and time.monotonic() - quiet_since < DRAIN_QUIET_S:
         rclpy.spin_once(node, timeout_sec=0.02)
-        if writer.received != last:
-            last, quiet_since = writer.received, time.monotonic()
+        if node.data_received != last:
+            last, quiet_since = node.data_received, time.monotonic()
 
 
 def run_recorder(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
@@ -292,7 +298,7 @@ def run_recorder(args: argparse.Namespace, ros_args: list[str] | None = None) ->
         while rclpy.ok() and not writer.error and not stop and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
         if stop and rclpy.ok() and not writer.error:
-            drain(node, writer)
+            drain(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

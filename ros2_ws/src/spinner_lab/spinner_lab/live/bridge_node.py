@@ -39,7 +39,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
-from spinner_common.node_utils import declare_parameters, run_node
+from spinner_common.node_utils import declare_parameters, end_process, run_node
 from std_srvs.srv import Trigger
 
 from spinner_interfaces.msg import ShakerState
@@ -268,7 +268,7 @@ class BridgeNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``view_bridge`` (``ros2 run spinner_lab view_bridge``)."""
-    raise SystemExit(run_node(BridgeNode, "view_bridge", args))
+    end_process(run_node(BridgeNode, "view_bridge", args))
 
 
 if __name__ == "__main__":

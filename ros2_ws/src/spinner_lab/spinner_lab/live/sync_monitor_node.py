@@ -21,6 +21,7 @@ from spinner_common.node_utils import (
     DIAG_WARN,
     declare_parameters,
     diagnostic_status,
+    end_process,
     ns_to_stamp,
     run_node,
 )
@@ -95,7 +96,7 @@ class SyncMonitorNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``sync_monitor`` (``ros2 run spinner_lab sync_monitor``)."""
-    raise SystemExit(run_node(SyncMonitorNode, "sync_monitor", args))
+    end_process(run_node(SyncMonitorNode, "sync_monitor", args))
 
 
 if __name__ == "__main__":

@@ -70,7 +70,6 @@ class QueuedWriter:
         self._written = 0
         self._written_by_topic: Counter[str] = Counter()
         self._queued_msgs = 0
-        self._received = 0
         self._on_written = on_written
         self._error = ""
         self._stopping = False
@@ -97,7 +96,6 @@ class QueuedWriter:
         size = len(data)
         now = self._clock()
         with self._cond:
-            self._received += 1
             behind = bool(self._items) and now - self._items[0][0] > self._max_queue_s
             if self._error or self._stopping or behind or self._queued_bytes + size > self._max_queue_bytes:
                 self._dropped[topic_name] += 1
@@ -108,12 +106,6 @@ class QueuedWriter:
             self._items.append((now, "msg", topic_name, data, log_time_ns, publish_time_ns))
             self._cond.notify()
         return True
-
-    @property
-    def received(self) -> int:
-        """Messages submitted so far (queued, dropped or written)."""
-        with self._cond:
-            return self._received
 
     def count_drop(self, topic_name: str, count: int = 1) -> None:
         """Count messages lost before they reached the recorder (e.g. reported by DDS)."""

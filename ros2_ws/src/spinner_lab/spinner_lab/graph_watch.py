@@ -136,6 +136,17 @@ def full_name(name: str, namespace: str) -> str:
     return f"{namespace.rstrip('/')}/{name}"
 
 
+FOLLOWERS = (("/spinners/state", "/sim/ground_truth"), ("/sync/state", "/spinners/state"))
+"""(follower, leader): one follower message per leader message (the tracker measures every frame whose truth the
+simulator published, the sync monitor follows every measurement), when the recording holds both."""
+
+
+def _followers_caught_up(progress: RecorderProgress) -> bool:
+    """Whether every follower topic the recorder has written has as many messages as its leader."""
+    written = dict(zip(progress.topics, progress.written, strict=True))
+    return all(written[f] >= written[lead] for f, lead in FOLLOWERS if f in written and lead in written)
+
+
 class RunMonitor:
     """The supervisor's node: progress, shaker heartbeat, graph watch and its diagnostics (see the module doc)."""
 
@@ -214,8 +225,8 @@ class RunMonitor:
 
     def wait_recorded(self, timeout_s: float, quiet_s: float = 0.15) -> bool:
         """Simulation, the clock stopped: spin until the recorder has written the last ``/clock`` seen, has nothing
-        queued, and has written nothing new for ``quiet_s`` (the last measurements and shaker states of that
-        clock are in); False after ``timeout_s`` (wall s)."""
+        queued, has a measurement for every frame (:data:`FOLLOWERS`), and has written nothing new for ``quiet_s``
+        (the last shaker states of that clock are in); False after ``timeout_s`` (wall s)."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
             self.elapsed_s()
@@ -223,7 +234,8 @@ class RunMonitor:
             if p is None or self._last_ns is None:
                 continue
             written_ns = p.clock_written.sec * 1_000_000_000 + p.clock_written.nanosec
-            if written_ns >= self._last_ns and p.queued == 0 and time.monotonic() - self._progress_changed >= quiet_s:
+            if (written_ns >= self._last_ns and p.queued == 0 and _followers_caught_up(p)
+                    and time.monotonic() - self._progress_changed >= quiet_s):
                 return True
         return False
 

@@ -321,3 +321,18 @@ def test_a_path_that_is_no_session_makes_no_catalogue(tmp_path):
     (tmp_path / "bag").mkdir()  # e.g. `spinner-lab record --out bag`, then recovered
     assert catalogue.index_session(tmp_path / "bag") == []
     assert not (tmp_path / "catalogue.sqlite").exists()
+
+
+def test_no_catalogue_is_kept_or_used_in_a_shared_directory(tmp_path, monkeypatch, capsys):
+    """A catalogue in the system's temporary directory (here: tmp_path standing in for it) would collect every
+    session below it, another user's or a test's: it is neither used nor created there."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    (tmp_path / "catalogue.sqlite").write_bytes(b"")  # someone's catalogue in the shared directory
+    below = make_run(tmp_path / "campaign" / "runs" / "r1")
+    assert catalogue.index_session(below) == [tmp_path / "campaign" / "runs" / "catalogue.sqlite"]
+    assert (tmp_path / "catalogue.sqlite").stat().st_size == 0  # untouched
+    directly = make_run(tmp_path / "r2")
+    assert catalogue.index_session(directly) == []
+    assert "not catalogued" in capsys.readouterr().err

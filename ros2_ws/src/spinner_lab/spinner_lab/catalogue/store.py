@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import sqlite3
 import sys
+import tempfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -53,12 +54,26 @@ def container_of(path: Path) -> Path:
     return session.parent
 
 
+def shared_dirs() -> set[Path]:
+    """Directories every user and program writes into (the filesystem root, the system's temporary directory):
+    a catalogue there would collect every session below it, a test's or another user's included, so none is
+    kept or looked for there."""
+    return {Path("/"), Path(tempfile.gettempdir()).resolve()}
+
+
 def catalogue_roots(path: Path) -> list[Path]:
     """Where a session's rows go: every directory above it that holds a catalogue (nearest first), or, when
-    none does, the directory it lives in (:func:`container_of`)."""
+    none does, the directory it lives in (:func:`container_of`); never a shared directory (:func:`shared_dirs`):
+    a session written directly into one gets no row (a notice says so)."""
     container = container_of(path)
-    found = [d for d in (container, *container.parents) if catalogue_path(d).is_file()]
-    return found or [container]
+    shared = shared_dirs()
+    own = []  # the container and its parents, up to (not into) the nearest shared directory
+    for d in (container, *container.parents):
+        if d in shared:
+            break
+        own.append(d)
+    found = [d for d in own if catalogue_path(d).is_file()]
+    return found or ([container] if container not in shared else [])
 
 
 # --- connections -------------------------------------------------------------------------------------------
@@ -196,7 +211,11 @@ def index_session(path: Path) -> list[Path]:
     if not (found.sessions or found.plans):
         return []
     written = []
-    for root in catalogue_roots(Path(path)):
+    roots = catalogue_roots(Path(path))
+    if not roots:
+        notice(f"{path} is directly in a shared directory ({container_of(Path(path))}): not catalogued; "
+               "write sessions into a directory of their own to have them catalogued")
+    for root in roots:
         created = not catalogue_path(root).is_file()
         con, must = open_catalogue(root)
         try:

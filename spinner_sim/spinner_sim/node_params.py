@@ -43,6 +43,11 @@ PARAMS = [
     ParamSpec("recorder_window_s", 0.0, "simulated seconds the clock may run ahead of the last /clock the recorder "
               "has written (recorder/progress): back-pressure, so that a run records every message at any "
               "real-time factor and load; 0: no back-pressure", 0.0, 3600.0),
+    ParamSpec("recorder_followers", [""], "FOLLOWER<LEADER topic pairs of one message each (e.g. "
+              "/sync/state</spinners/state): the clock also holds while the recorder has written more than "
+              "recorder_follower_lag messages of a leader than of its follower (a starved follower loses nothing)"),
+    ParamSpec("recorder_follower_lag", 20, "messages a follower may lag its leader in the recording before the "
+              "clock holds", 1, 100000),
     ParamSpec("recorder_timeout_s", 10.0, "wall seconds a clock held for the recorder waits for its progress before "
               "going on (counted in diagnostics)", 0.1, 600.0),
     ParamSpec("hold_at_s", 0.0, "simulated time at which the clock stops (a run's end: the run stops its nodes once "

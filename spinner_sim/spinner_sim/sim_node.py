@@ -98,6 +98,9 @@ class SimNode(Node):
         """Simulated time of the last /clock the recorder has written (its back-pressure)."""
         self.recorder_seen_wall = time.monotonic()
         self.recorder_holds = self.recorder_timeouts = 0
+        self.follower_lag = 0
+        self.follow_followers = True
+        """How many messages the slowest follower topic lags its leader in the recording (recorder_followers)."""
         if self.v["recorder_window_s"] > 0:
             self.create_subscription(RecorderProgress, "recorder/progress", self.on_recorder_progress, 10)
         self.create_service(ResetSim, "sim/reset", self.on_reset)
@@ -157,18 +160,29 @@ class SimNode(Node):
         ns = msg.clock_written.sec * 1_000_000_000 + msg.clock_written.nanosec
         if ns:
             self.recorded_s = max(self.recorded_s, (ns - self.t0_ns) / 1e9)
-        self.recorder_seen_wall = time.monotonic()
+        written = dict(zip(msg.topics, msg.written, strict=True))
+        pairs = [p.split("<") for p in self.v["recorder_followers"] if "<" in p]
+        lag = max((written.get(lead, 0) - written.get(f, 0) for f, lead in pairs if f in written), default=0)
+        if lag <= self.v["recorder_follower_lag"] or lag < self.follower_lag:
+            self.recorder_seen_wall = time.monotonic()  # progress: the recording or its slowest follower moved
+        self.follower_lag = lag
 
     def _held_for_recorder(self, t_next: float) -> bool:
         """Whether ``t_next`` is too far ahead of what the recorder has written (wait for its progress, up to
         ``recorder_timeout_s`` of wall time without any)."""
         window = self.v["recorder_window_s"]
-        if window <= 0 or t_next <= self.recorded_s + window:
+        followers_behind = self.follow_followers and self.follower_lag > self.v["recorder_follower_lag"]
+        if window <= 0 or (t_next <= self.recorded_s + window and not followers_behind):
             return False
         if time.monotonic() - self.recorder_seen_wall > self.v["recorder_timeout_s"]:
             self.recorder_timeouts += 1
             self.recorder_seen_wall = time.monotonic()
-            self.get_logger().warn(f"no recorder progress for {self.v['recorder_timeout_s']} s: going on")
+            if followers_behind:  # a follower that does not catch up holds the clock no longer
+                self.follow_followers = False
+                self.get_logger().warn(f"a follower topic lags {self.follower_lag} messages in the recording "
+                                       f"for {self.v['recorder_timeout_s']} s: no longer waiting for it")
+            else:
+                self.get_logger().warn(f"no recorder progress for {self.v['recorder_timeout_s']} s: going on")
             return False
         self.recorder_holds += 1
         return True
@@ -294,7 +308,7 @@ class SimNode(Node):
             "frames_in_flight": self.pacer.in_flight, "clock_holds": self.pacer.holds,
             "clock_hold_timeouts": self.pacer.timeouts,
             "recorder_holds": self.recorder_holds, "recorder_hold_timeouts": self.recorder_timeouts,
-            "recorded_s": f"{self.recorded_s:.3f}",
+            "recorded_s": f"{self.recorded_s:.3f}", "recorder_follower_lag": self.follower_lag,
             "render_ms_mean": f"{1e3 * float(np.mean(renders)):.2f}" if renders else "n/a",
         }
         msg = "running" if level == DIAG_OK else f"falling behind by {lag:.1f} simulated s"

@@ -42,6 +42,7 @@ from std_msgs.msg import Empty, Header
 
 from spinner_interfaces.msg import RecorderProgress, ShakerState
 from spinner_lab.isolation import (
+    FOLLOWERS,
     MONITOR_NODE,
     WALL_CLOCK_TOPICS,
     ForeignPublisher,
@@ -134,11 +135,6 @@ def _seen(node) -> list[SeenNode]:
 def full_name(name: str, namespace: str) -> str:
     """``/ns/name`` from a node's name and namespace."""
     return f"{namespace.rstrip('/')}/{name}"
-
-
-FOLLOWERS = (("/spinners/state", "/sim/ground_truth"), ("/sync/state", "/spinners/state"))
-"""(follower, leader): one follower message per leader message (the tracker measures every frame whose truth the
-simulator published, the sync monitor follows every measurement), when the recording holds both."""
 
 
 def _followers_caught_up(progress: RecorderProgress) -> bool:

@@ -55,6 +55,10 @@ WALL_CLOCK_TOPICS = frozenset({"/rosout", "/parameter_events", "/diagnostics", "
 """Topics published on the wall clock's beat, also while a simulated clock holds or a run stops: they do not
 tell whether the data of a run has all been received."""
 
+FOLLOWERS = (("/spinners/state", "/sim/ground_truth"), ("/sync/state", "/spinners/state"))
+"""(follower, leader) topics of a simulated run: one follower message per leader message (the tracker measures every
+frame whose truth the simulator published, the sync monitor follows every measurement)."""
+
 MONITOR_NODE = "run_supervisor"
 """The node of a run's own process on its graph (:class:`spinner_lab.graph_watch.RunMonitor`)."""
 """Services (in any namespace) whose server makes a node part of a lab graph."""

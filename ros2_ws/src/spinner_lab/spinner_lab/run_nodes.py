@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from spinner_lab.isolation import MONITOR_NODE
+from spinner_lab.isolation import FOLLOWERS, MONITOR_NODE
 from spinner_lab.live.run_nodes import live_nodes
 from spinner_lab.run_config import RunConfig
 from spinner_lab.supervisor import ProcessSpec
@@ -71,6 +71,8 @@ def node_parameters(cfg: RunConfig, hold_at_s: float = 0.0) -> dict[str, tuple[s
             **cfg.sim_params,
             "publish_clock": True,
             "recorder_window_s": RECORDER_WINDOW_S if cfg.record.records("/clock") else 0.0,
+            "recorder_followers": [f"{f}<{lead}" for f, lead in FOLLOWERS if cfg.record.records(f)
+                                   and cfg.record.records(lead)] or [""],
             "hold_at_s": hold_at_s,
             # the recorder and the tracker must be listening before the first frame
             "wait_for_subscribers": start_subscribers(cfg),

@@ -12,6 +12,7 @@ import csv
 import json
 import math
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -61,7 +62,9 @@ class ResultsTable:
                 if new:
                     writer.writeheader()
                 writer.writerow(row)
-            session_written(self.path.parent)  # the step's row in the lab notebook
+            # the step's row in the lab notebook, beside the plan (indexing a plan directory takes seconds on a
+            # loaded machine, which the next step must not wait for; the plan's end indexes it all again)
+            threading.Thread(target=session_written, args=(self.path.parent,), name="notebook-row", daemon=True).start()
 
 
 class EventStream:

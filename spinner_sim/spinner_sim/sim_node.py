@@ -99,8 +99,8 @@ class SimNode(Node):
         self.recorder_seen_wall = time.monotonic()
         self.recorder_holds = self.recorder_timeouts = 0
         self.follower_lag = 0
-        self.follow_followers = True
         """How many messages the slowest follower topic lags its leader in the recording (recorder_followers)."""
+        self.follow_followers = True
         if self.v["recorder_window_s"] > 0:
             self.create_subscription(RecorderProgress, "recorder/progress", self.on_recorder_progress, 10)
         self.create_service(ResetSim, "sim/reset", self.on_reset)
@@ -157,7 +157,7 @@ class SimNode(Node):
             self.get_logger().warn(f"ignoring shaker/state: {exc}")
 
     def on_recorder_progress(self, msg: RecorderProgress) -> None:
-        ns = msg.clock_written.sec * 1_000_000_000 + msg.clock_written.nanosec
+        ns = stamp_to_ns(msg.clock_written)
         if ns:
             self.recorded_s = max(self.recorded_s, (ns - self.t0_ns) / 1e9)
         written = dict(zip(msg.topics, msg.written, strict=True))

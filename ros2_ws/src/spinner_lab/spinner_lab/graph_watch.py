@@ -37,7 +37,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
-from spinner_common.node_utils import DIAG_ERROR, DIAG_OK, diagnostic_status, ns_to_stamp
+from spinner_common.node_utils import DIAG_ERROR, DIAG_OK, diagnostic_status, ns_to_stamp, stamp_to_ns
 from std_msgs.msg import Empty, Header
 
 from spinner_interfaces.msg import RecorderProgress, ShakerState
@@ -196,10 +196,10 @@ class RunMonitor:
             self.node.destroy_subscription(self._state_sub)
 
     def _on_clock_start(self, msg: ClockMsg) -> None:
-        self._start_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        self._start_ns = stamp_to_ns(msg.clock)
 
     def _on_clock(self, msg: ClockMsg) -> None:
-        ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        ns = stamp_to_ns(msg.clock)
         if ns != self._last_ns:
             self._clock_moved = time.monotonic()
         if self._first_ns is None:
@@ -229,7 +229,7 @@ class RunMonitor:
             p = self._progress
             if p is None or self._last_ns is None:
                 continue
-            written_ns = p.clock_written.sec * 1_000_000_000 + p.clock_written.nanosec
+            written_ns = stamp_to_ns(p.clock_written)
             if (written_ns >= self._last_ns and p.queued == 0 and _followers_caught_up(p)
                     and time.monotonic() - self._progress_changed >= quiet_s):
                 return True
